@@ -171,39 +171,60 @@ def generate(graph, vg, method: str, audit: bool = True):
     unpack = [f"p{k} = PS[{k}]" for k in used]
     # the evaluation of the graph at (t, x), as statements: the body of _eval and, pasted
     # as text, of the loop (see the module docstring for why it is not a call there)
-    body = [f"x_{i} = x[{i}]" for i in range(len(states))]
+    loads = [f"x_{i} = x[{i}]" for i in range(len(states))]
     # discrete states keep their value between samples: read them from v
-    body += [f"v_{layout._vidx[q]} = v[{layout._vidx[q]}]" for q in discretes]
+    loads += [f"v_{layout._vidx[q]} = v[{layout._vidx[q]}]" for q in discretes]
     for k, q in enumerate(inputs):
-        body.append(f"v_{layout._vidx[q]} = _interp(TT, VV, OFF[{k}], CNT[{k}], CUR, {k}, t)")
+        loads.append(f"v_{layout._vidx[q]} = _interp(TT, VV, OFF[{k}], CNT[{k}], CUR, {k}, t)")
+    # a relation of the parameters alone is a constant of the run: the loop computes it
+    # once, before its first step
+    consts, algebraic, const_ps = [], [], set()
     for q in order:
         info = vg.vars[q]
         el = graph.elements[info.element]
-        body.append(f"v_{layout._vidx[q]} = {call(el, info.relation)}")
+        stmt = f"v_{layout._vidx[q]} = {call(el, info.relation)}"
+        if el.relation_args(info.relation):
+            algebraic.append(stmt)
+        else:
+            consts.append(stmt)
+            const_ps.add(pindex[el.name])
+    # before the time loop, only the parameter tuples the constants read are unpacked
+    hoisted = [f"p{k} = PS[{k}]" for k in sorted(const_ps)] + consts
+    derivs = []
     for i, q in enumerate(states):
         info = vg.vars[q]
         el = graph.elements[info.element]
-        body.append(f"dx[{i}] = {call(el, 'd_' + info.local)}")
+        derivs.append(f"dx[{i}] = {call(el, 'd_' + info.local)}")
     nx = len(states)
     for m, (kind, owner, _) in enumerate(audit_rows):
         if kind == "link":
             ln = graph.links[int(owner)]
             e = vg.alias[f"{ln.up.element.name}.{ln.up.spec.effort}"]
             f = vg.alias[f"{ln.up.element.name}.{ln.up.spec.flow}"]
-            body.append(f"dx[{nx + m}] = {_ref(layout, e)} * {_ref(layout, f)}")
+            derivs.append(f"dx[{nx + m}] = {_ref(layout, e)} * {_ref(layout, f)}")
         else:
-            body.append(f"dx[{nx + m}] = {call(graph.elements[owner], kind)}")
-    body += [f"v[{j}] = v_{j}" for j, q in enumerate(values) if q not in set(discretes)]
+            derivs.append(f"dx[{nx + m}] = {call(graph.elements[owner], kind)}")
+    dset = set(discretes)
+    stores = [f"v[{j}] = v_{j}" for j, q in enumerate(values) if q not in dset]
+    body = loads + consts + algebraic + derivs + stores
+    # in the loop the values stay local scalars: they are written to v only where the
+    # call returns, and logged rows read the locals
+    loop_body = loads + algebraic + derivs
+
     # the new values of the discrete states of the blocks due, from the values of body
-    update = []
-    for b, (name, _) in enumerate(blocks):
-        el = graph.elements[name]
-        update.append(f"if DUE[{b}]:")
-        zs = [q for q in discretes if vg.vars[q].element == name]
-        for j, q in enumerate(zs):
-            update.append(f"    z{j} = {call(el, 'next_' + vg.vars[q].local)}")
-        for j, q in enumerate(zs):
-            update.append(f"    v[{layout._vidx[q]}] = z{j}")
+    def update_lines(due) -> list[str]:
+        out = []
+        for b, (name, _) in enumerate(blocks):
+            el = graph.elements[name]
+            out.append(f"if {due(b)}:")
+            zs = [q for q in discretes if vg.vars[q].element == name]
+            for j, q in enumerate(zs):
+                out.append(f"    z{j} = {call(el, 'next_' + vg.vars[q].local)}")
+            for j, q in enumerate(zs):
+                out.append(f"    v[{layout._vidx[q]}] = z{j}")
+        return out
+
+    update = update_lines(lambda b: f"DUE[{b}]")
     L = ["def _eval(t, x, v, dx, PS, TT, VV, OFF, CNT, CUR):"]
     L += ["    " + ln for ln in unpack + body]
     L.append("    return 0")
@@ -215,20 +236,26 @@ def generate(graph, vg, method: str, audit: bool = True):
     L += ["    " + ln for ln in update]
     L.append("    return 0")
     L.append("")
-    L += _loop_source(method, layout, unpack, body, update)
+    # the pasted Euler update: block b is due at step k + 1 when k % SAMPLE[b] == S - 1,
+    # read off a counter r_b = k % SAMPLE[b]
+    pasted = update_lines(lambda b: f"r{b} == S{b} - 1") if update else []
+    L += _loop_source(method, layout, unpack, hoisted, loop_body, stores, bool(update), pasted)
     return "\n".join(L) + "\n", layout, rels, params
 
 
-def _loop_source(method: str, layout: Layout, unpack: list[str], body: list[str],
-                 update: list[str]) -> list[str]:
+def _loop_source(method: str, layout: Layout, unpack: list[str], hoisted: list[str], body: list[str],
+                 stores: list[str], sampled: bool, pasted_update: list[str]) -> list[str]:
     """Source of ``_loop(k0, k1, last, ...)``: steps ``k0`` to ``k1``.
 
     The statements of ``_eval`` (``body``) appear once in the loop, as text: the loop
     evaluates the graph at step ``k1`` too and, when ``last`` (or when a state became
     non-finite), logs that final row; RK4 runs its four stages through one loop over
-    ``stage``.  One copy keeps the compile time that of one evaluation.  A step where a
-    block is due first calls ``_eval_step`` (the same statements, compiled apart) and
-    ``update``.  Returns ``(status, k, row)``: status 1 when a state became non-finite at step ``k``.
+    ``stage``.  One copy keeps the compile time that of one evaluation.  ``hoisted``
+    (the relations of the parameters alone) runs once before the first step; the values
+    live as local scalars, written to ``v`` (``stores``) only when the call returns.
+    A step where a block is due first calls ``_eval_step`` (the same statements,
+    compiled apart) and ``_update``, or with Euler runs ``pasted_update``.
+    Returns ``(status, k, row)``: status 1 when a state became non-finite at step ``k``.
     """
     n = layout.n_total
     nv = len(layout.values)
@@ -242,19 +269,21 @@ def _loop_source(method: str, layout: Layout, unpack: list[str], body: list[str]
         "    status = 0",
         "    k = k0",
     ]
+    # r_b = k % SAMPLE[b], kept by counting for the same reason
+    for b in range(nb):
+        L += [f"    S{b} = SAMPLE[{b}]", f"    r{b} = k0 % S{b}"]
+    L += ["    " + ln for ln in hoisted]
     L += [
         "    while True:",
         "        tk = t0 + k * dt",
         "        anydue = False",
     ]
     if nb:
-        L += [
+        L.append(
             # with Euler, only the first step of a run updates here (see evaluation())
-            f"        if k < k1 and status == 0{' and k == 0' if method == 'euler' else ''}:",
-            f"            for b in range({nb}):",
-            "                DUE[b] = SAMPLE[b] <= 1 or k % SAMPLE[b] == 0",
-            "                anydue = anydue or DUE[b]",
-        ]
+            f"        if k < k1 and status == 0{' and k == 0' if method == 'euler' else ''}:")
+        for b in range(nb):
+            L += [f"            DUE[{b}] = r{b} == 0", f"            anydue = anydue or DUE[{b}]"]
 
     def evaluation(indent: str, due: str) -> list[str]:
         # the graph at (t, x); on a sampled step, the blocks' update first.  Sampling
@@ -269,23 +298,23 @@ def _loop_source(method: str, layout: Layout, unpack: list[str], body: list[str]
         # double the compile time, and a loop around the one copy cost the straight-line
         # evaluation 10 % of its speed
         out = []
-        if update:
+        if sampled:
             out += [f"if {due}:", "    _eval_step(t, x, v, dx, PS, TT, VV, OFF, CNT, CUR)",
                     "    _update(t, x, v, PS, DUE)"]
         return [indent + ln for ln in out + unpack + body]
 
-    row_store = [
-        "    LOG[row, 0] = t",
-        f"    for i in range({n}):",
-        "        LOG[row, 1 + i] = x[i]",
-        f"    for i in range({nv}):",
-        f"        LOG[row, {1 + n} + i] = v[i]",
-        "    row += 1",
-    ]
+    # a logged row reads the local values; the discrete states are locals too (loaded
+    # at the start of the evaluation, before the update of the next step writes v)
+    row_store = ["    LOG[row, 0] = t"]
+    row_store += [f"    LOG[row, {1 + i}] = x[{i}]" for i in range(layout.nx)]
+    if n > layout.nx:
+        row_store += [f"    for i in range({layout.nx}, {n}):", "        LOG[row, 1 + i] = x[i]"]
+    row_store += [f"    LOG[row, {1 + n + j}] = v_{j}" for j in range(nv)]
+    row_store.append("    row += 1")
     log = [
         "if k == k1 or status != 0:",
         "    if last or status != 0:",
-    ] + ["    " + ln for ln in row_store] + [
+    ] + ["    " + ln for ln in row_store] + ["    " + ln for ln in stores] + [
         "    return status, k, row",
         "if phase == 0:",
     ] + row_store + [
@@ -297,22 +326,14 @@ def _loop_source(method: str, layout: Layout, unpack: list[str], body: list[str]
         L.append("        t = tk")
         L += evaluation("        ", "anydue")
         L += ["        " + ln for ln in log]
-        if update:
+        if pasted_update:
             # the blocks due at step k + 1 update now, from this evaluation (t, x and v
             # of step k): see evaluation(); a call ending before the end of the run
             # updates for the first step of the next call.  The update is pasted as
             # text (a few relations), reading the local values of the evaluation: the
             # FCHEV's bus controller is sampled at every step
-            L += [
-                "        kn = k + 1",
-                "        if kn < k1 or last == 0:",
-                "            anydue = False",
-                f"            for b in range({nb}):",
-                "                DUE[b] = SAMPLE[b] <= 1 or kn % SAMPLE[b] == 0",
-                "                anydue = anydue or DUE[b]",
-            ]
-            # the update pasted, not called: it reads the locals of this evaluation
-            L += ["            " + ln for ln in update]
+            L.append("        if k + 1 < k1 or last == 0:")
+            L += ["            " + ln for ln in pasted_update]
         L += [
             f"        for i in range({n}):",
             "            x[i] += dt * dx[i]",
@@ -346,8 +367,10 @@ def _loop_source(method: str, layout: Layout, unpack: list[str], body: list[str]
         raise ValueError(method)
     # one sum of the states is NaN or infinite as soon as one state is (inf - inf is NaN);
     # the next pass of the loop evaluates and logs that state, then returns
+    L.append("        k += 1")
+    for b in range(nb):
+        L += [f"        r{b} += 1", f"        if r{b} == S{b}:", f"            r{b} = 0"]
     L += [
-        "        k += 1",
         f"        s = {_pairwise_sum([f'x[{i}]' for i in range(layout.nx)])}",
         "        if not (s - s == 0.0):",
         "            status = 1",
