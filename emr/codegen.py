@@ -59,7 +59,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
-from .inputs import interp
+from .inputs import segment
 from .variables import ALGEBRAIC, DISCRETE, INPUT, STATE
 
 
@@ -174,8 +174,16 @@ def generate(graph, vg, method: str, audit: bool = True):
     loads = [f"x_{i} = x[{i}]" for i in range(len(states))]
     # discrete states keep their value between samples: read them from v
     loads += [f"v_{layout._vidx[q]} = v[{layout._vidx[q]}]" for q in discretes]
+    # in the loop, each input's current piece of table lives in five local scalars
+    # (lo, hi, ta, a, s: see inputs.segment), looked up again only when t leaves it;
+    # an interpolation inlined at every step cost the FCHEV 40 ns of its 230
+    seg = [f"lo{k}, hi{k}, ta{k}, a{k}, s{k} = _segment(TT, VV, OFF[{k}], CNT[{k}], CUR, {k}, t)"
+           for k in range(len(inputs))]
+    loop_loads = list(loads)
     for k, q in enumerate(inputs):
-        loads.append(f"v_{layout._vidx[q]} = _interp(TT, VV, OFF[{k}], CNT[{k}], CUR, {k}, t)")
+        loads += [seg[k], f"v_{layout._vidx[q]} = a{k} + (t - ta{k}) * s{k}"]
+        loop_loads += [f"if not (lo{k} <= t < hi{k}):", "    " + seg[k],
+                       f"v_{layout._vidx[q]} = a{k} + (t - ta{k}) * s{k}"]
     # a relation of the parameters alone is a constant of the run: the loop computes it
     # once, before its first step
     consts, algebraic, const_ps = [], [], set()
@@ -209,7 +217,7 @@ def generate(graph, vg, method: str, audit: bool = True):
     body = loads + consts + algebraic + derivs + stores
     # in the loop the values stay local scalars: they are written to v only where the
     # call returns, and logged rows read the locals
-    loop_body = loads + algebraic + derivs
+    loop_body = loop_loads + algebraic + derivs
 
     # the new values of the discrete states of the blocks due, from the values of body
     def update_lines(due) -> list[str]:
@@ -239,11 +247,12 @@ def generate(graph, vg, method: str, audit: bool = True):
     # the pasted Euler update: block b is due at step k + 1 when k % SAMPLE[b] == S - 1,
     # read off a counter r_b = k % SAMPLE[b]
     pasted = update_lines(lambda b: f"r{b} == S{b} - 1") if update else []
-    L += _loop_source(method, layout, unpack, hoisted, loop_body, stores, bool(update), pasted)
+    L += _loop_source(method, layout, unpack, hoisted, seg, loop_body, stores, bool(update), pasted)
     return "\n".join(L) + "\n", layout, rels, params
 
 
-def _loop_source(method: str, layout: Layout, unpack: list[str], hoisted: list[str], body: list[str],
+def _loop_source(method: str, layout: Layout, unpack: list[str], hoisted: list[str], seg: list[str],
+                 body: list[str],
                  stores: list[str], sampled: bool, pasted_update: list[str]) -> list[str]:
     """Source of ``_loop(k0, k1, last, ...)``: steps ``k0`` to ``k1``.
 
@@ -273,6 +282,9 @@ def _loop_source(method: str, layout: Layout, unpack: list[str], hoisted: list[s
     for b in range(nb):
         L += [f"    S{b} = SAMPLE[{b}]", f"    r{b} = k0 % S{b}"]
     L += ["    " + ln for ln in hoisted]
+    if seg:
+        L.append("    t = t0 + k0 * dt")
+        L += ["    " + ln for ln in seg]
     L += [
         "    while True:",
         "        tk = t0 + k * dt",
@@ -398,17 +410,18 @@ def build(source: str, relations: dict, compiled: bool):
     ns: dict = {"RK_C": _RK_C, "RK_A": _RK_A, "RK_B": _RK_B}
     code = compile(source, "<emr generated loop>", "exec")
     if not compiled:
-        ns["_interp"] = interp
+        ns["_segment"] = segment
         ns.update(relations)
         exec(code, ns)
         ns["_eval_call"] = ns["_eval_step"] = ns["_eval"]
         return ns
     import numba
 
-    # the relations and the interpolation are inlined at numba IR level into the one pasted
-    # evaluation of _loop (and into _eval); called, LLVM inlined most relations but not all
-    # (nor the interpolation), and the FCHEV ran 10 % slower
-    ns["_interp"] = _called(interp)
+    # the relations are inlined at numba IR level into the one pasted evaluation of _loop
+    # (and into _eval); called, LLVM inlined most relations but not all, and the FCHEV
+    # ran 10 % slower.  The table look-up is called, not inlined: the loop looks a piece
+    # up once per sample of its table
+    ns["_segment"] = _jitted(segment)
     ns.update({name: _called(fn) for name, fn in relations.items()})
     exec(code, ns)
     # every dispatcher compiles at its first call; those called only from compiled code

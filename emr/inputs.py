@@ -91,14 +91,19 @@ def _finite(name, arr, what):
         raise InputError(f"input '{name}': {what} [{int(bad[0])}] is {arr[bad[0]]}")
 
 
-def interp(TT, VV, off, cnt, CUR, k, t):
-    """Linear interpolation in table ``k`` at time ``t`` with a moving cursor.
+def segment(TT, VV, off, cnt, CUR, k, t):
+    """The piece of table ``k`` that holds time ``t``, found from a moving cursor.
 
+    Returns ``(lo, hi, ta, a, s)``: the piece is valid for ``lo <= t < hi`` and gives
+    ``a + (t - ta) s`` there; before the first and after the last sample the table holds
+    its end value (``s = 0``), and a table of one sample is that constant for all time.
     Time moves forward almost always (RK stages, successive steps), so the cursor makes
-    each look-up O(1); it also walks back for adaptive solvers.
+    each look-up O(1); it also walks back for adaptive solvers.  The generated code
+    evaluates ``a + (t - ta) * s`` itself (in the loop, from the piece kept in locals).
     """
+    inf = math.inf
     if cnt == 1:
-        return VV[off]
+        return -inf, inf, TT[off], VV[off], 0.0
     c = CUR[k]
     while c < cnt - 2 and TT[off + c + 1] <= t:
         c += 1
@@ -107,12 +112,11 @@ def interp(TT, VV, off, cnt, CUR, k, t):
     CUR[k] = c
     ta = TT[off + c]
     tb = TT[off + c + 1]
-    if t <= ta:
-        return VV[off + c]
+    if t < ta:
+        return -inf, ta, ta, VV[off], 0.0
     if t >= tb:
-        return VV[off + c + 1]
-    w = (t - ta) / (tb - ta)
-    return VV[off + c] * (1.0 - w) + VV[off + c + 1] * w
+        return tb, inf, tb, VV[off + c + 1], 0.0
+    return ta, tb, ta, VV[off + c], (VV[off + c + 1] - VV[off + c]) / (tb - ta)
 
 
 def pack(tables: list[tuple[np.ndarray, np.ndarray]]):

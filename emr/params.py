@@ -28,8 +28,10 @@ class Params(BaseModel):
     def as_tuple(self):
         """The parameters as a named tuple for the compiled loop.
 
-        Floats stay floats, sequences become ``float64`` arrays (tables), booleans
-        and integers become floats so that numba sees one numeric type.
+        Floats stay floats, sequences become tuples of floats (tables: numba indexes
+        them like arrays, but they are values, where an array would be reference
+        counted at every unpacking inside the loop), booleans and integers become
+        floats so that numba sees one numeric type.
         """
         cls = type(self)
         names = tuple(cls.model_fields)
@@ -48,7 +50,7 @@ class NoParams(Params):
 
 def _numeric(value: Any):
     if isinstance(value, (list, tuple, np.ndarray)):
-        return np.ascontiguousarray(value, dtype=np.float64)
+        return tuple(float(x) for x in np.asarray(value, dtype=np.float64).ravel())
     if isinstance(value, (bool, int, float, np.floating, np.integer)):
         return float(value)
     raise ParameterError(f"parameter value {value!r} is neither a number nor a table of numbers")

@@ -82,7 +82,7 @@ class DualPolarizationBattery(Source):
         # a quarter of a whole step of the vehicle
         xs = p.ocv_soc
         ys = p.ocv_cell
-        n = xs.shape[0]
+        n = len(xs)
         if soc <= xs[0]:
             return p.n_series * ys[0]
         if soc >= xs[n - 1]:

@@ -55,8 +55,9 @@ def test_as_tuple_turns_numbers_and_tables_into_floats():
     tup = TableParams().as_tuple()
     assert tup.gain == 3.0 and isinstance(tup.gain, float)
     assert tup.on == 1.0
-    assert isinstance(tup.table, np.ndarray) and tup.table.dtype == np.float64
-    np.testing.assert_array_equal(tup.table, [1.0, 2.0, 4.0])
+    # a tuple of floats, not an array: an array in the loop's parameters is reference
+    # counted at every unpacking (15 % of the FCHEV loop's time went to it)
+    assert tup.table == (1.0, 2.0, 4.0) and all(type(x) is float for x in tup.table)
     assert VoltageSource("b", voltage=400.0).params.as_tuple() == (400.0, 0.0)
 
 
