@@ -15,7 +15,7 @@ import numpy as np
 from emr import Var
 from emr.errors import EMRError
 
-from .blocks import define, helper_namespace, jit, make_block
+from .blocks import define, helper_namespace, make_block
 from .errors import InversionError
 
 _HOLDS: dict = {}
@@ -39,8 +39,7 @@ class BlockSpec:
         self.params: dict[str, tuple[float, str]] = {}
         self.feeds: dict[str, str] = {}
         self.env: dict = {}
-        self.core: str | None = None
-        self.rels: list[tuple[str, list[str] | None, str, bool]] = []
+        self.rels: list[tuple[str, list[str] | None, str]] = []
         self.measured: list[str] = []
         self.held: list[str] = []
         self.dropped: list[str] = []
@@ -57,7 +56,7 @@ class BlockSpec:
         return out
 
     def add(self, rel, args, body):
-        self.rels.append((rel, args, body, False))
+        self.rels.append((rel, args, body))
 
     def add_shared(self, rel, arg):
         """An identity update ``next_<z>(p, <arg>)``, one function per argument name for all blocks."""
@@ -66,17 +65,14 @@ class BlockSpec:
             _HOLDS[key] = define(f"def {rel}(p, {arg}):\n    return {arg}\n", rel, {})
         self.shared[rel] = _HOLDS[key]
 
-    def add_core(self, rel, body):
-        self.rels.append((rel, None, body, True))
-
     def build(self, kind, inverts, doc):
         args = ", ".join(["p"] + self.arg_list())
-        src = [self.core] if self.core is not None else []
-        for rel, rargs, body, _ in self.rels:
+        src = []
+        for rel, rargs, body in self.rels:
             sig = args if rargs is None else ", ".join(["p"] + rargs)
             src.append(f"def {rel}({sig}):\n    " + body.replace("{args}", args))
         source = "\n\n".join(src) + "\n"
-        relations = _define_all(source, [r for r, *_ in self.rels], self.env, self.name, self.core is not None)
+        relations = _define_all(source, [r for r, *_ in self.rels], self.env, self.name)
         relations.update(self.shared)
         blk = make_block(self.name, kind, inverts=inverts, inputs=self.inputs, internals=self.internals,
                          relations=relations, states=self.states, discrete=self.discrete, params=self.params,
@@ -85,15 +81,13 @@ class BlockSpec:
         return blk
 
 
-def _define_all(source, names, env, block, has_core):
+def _define_all(source, names, env, block):
     ns = dict(helper_namespace())
     ns.update(env)
     try:
         exec(compile(source, f"<inversion block {block}>", "exec"), ns)
     except SyntaxError as exc:
         raise InversionError(f"block '{block}': generated source does not parse: {exc}\n{source}") from None
-    if has_core:
-        ns["_core"] = jit(ns["_core"])
     return {n: ns[n] for n in names}
 
 

@@ -910,28 +910,30 @@ class _Deriver:
             spec.states[s] = Var("-", f"state '{s}' of the {ctl.law} law", float(v0))
         out_local = f"{_var_local(a)}_ref"
         method, solve = self._solver(el, rel, fn, args, la, exprs, "target", owner, spec, a, out_local)
-        core_args = spec.arg_list()
-        sig = ", ".join(["p"] + core_args)
-        body = [f"def _core({sig}):",
-                "    e = ref - meas",
-                f"    rate = {rate_expr}"]
-        body += ["    " + ln for ln in ctl.q_source()]
-        body += ["    target = q / p.c"]
-        body += ["    " + ln for ln in solve]
-        body += ["    a_sat = _clip(a, p.lo, p.hi)",
-                 "    q_sat = q",
-                 "    if a_sat != a:",
-                 f"        q_sat = p.c * _f(PP, {_call_expr(args, {**exprs, la: 'a_sat'})})",
-                 "    return a_sat, q, q_sat, e, rate"]
+        # the law, the inverse and the anti-windup as variables of the block, each computed
+        # once in the loop's causal order (one function computing all of them, called by
+        # the output and again by each derivative, cost the FCHEV's six loops 20 ns a step)
+        base = spec.arg_list()
+        head = ["e = ref - meas", f"rate = {rate_expr}"]
+        raw = f"{_var_local(a)}_raw"
+        unit_a = vg.vars[a].unit if a in vg.vars else "-"
+        spec.internals["q"] = Var("-", f"output of the {ctl.law} law: c times the rate wanted of '{x}'")
+        spec.internals[raw] = Var(unit_a, f"inverse of {el.name}.{rel} for '{a}', before the limits")
+        spec.internals[out_local] = Var(unit_a, f"reference of '{a}'")
+        spec.internals["q_sat"] = Var("-", "law output the limited reference achieves (anti-windup)")
+        spec.add("q", base, "\n    ".join(head + ctl.q_source() + ["return q"]))
+        spec.add(raw, base + ["q"], "\n    ".join(["target = q / p.c"] + solve + ["return a"]))
+        spec.add(out_local, [raw], f"return _clip({raw}, p.lo, p.hi)")
+        spec.add("q_sat", base + ["q", raw, out_local], "\n    ".join([
+            f"if {out_local} != {raw}:",
+            f"    return p.c * _f(PP, {_call_expr(args, {**exprs, la: out_local})})",
+            "return q"]))
         derivs = dict(ctl.deriv_source())
         if "rf" in states:
             derivs["rf"] = "rate"
-        spec.internals[out_local] = Var(vg.vars[a].unit if a in vg.vars else "-", f"reference of '{a}'")
-        spec.core = "\n".join(body)
         spec.env.update({"_f": jit(fn), "PP": el.params.as_tuple()})
-        spec.add_core(out_local, "return _core({args})[0]")
         for s, expr in derivs.items():
-            spec.add_core(f"d_{s}", "a_sat, q, q_sat, e, rate = _core({args})\n    return " + expr)
+            spec.add(f"d_{s}", base + ["q", "q_sat"], "\n    ".join(head + ["return " + expr]))
         law_doc = f"{ctl.law} controller inverting {el.name}.{rel} for '{a}' (state '{x}')"
         blk = spec.build("inversion-controller", el.name, law_doc)
         gains = {k: v for k, (v, _) in params.items() if k not in ("lo", "hi")}

@@ -224,23 +224,36 @@ def test_strategy_that_is_no_strategy():
         derive_control(ev_two_source(), strategy=12)
 
 
+def _block_values(blk, p, given):
+    """Every variable of a block's relations from its inputs and states, in causal order."""
+    vals = dict(given)
+    pending = dict(blk.relations)
+    while pending:
+        ready = [r for r in pending if all(a in vals for a in blk.relation_args(r))]
+        assert ready, f"relations {sorted(pending)} wait for each other"
+        for r in ready:
+            vals[r] = pending.pop(r)(p, *[vals[a] for a in blk.relation_args(r)])
+    return vals
+
+
 def test_output_limits_and_back_calculation_anti_windup():
     control = derive_control(ev_two_source(), limits={"wheel.F": (-5000.0, 5000.0)})
     blk = control.block("ctl_chassis").element
     p = blk.params.as_tuple()
     args = dict(ref=15.0, meas=10.0, w_F_R=300.0, w_delta=0.0, I=0.0)
-    order = blk.relation_args("F_ref")
-    call = [args[a] for a in order]
+    vals = _block_values(blk, p, args)
     # unsaturated the force would be q + F_R with q = kp e: the limit holds it at 5000 N
     assert p.kp * 5.0 + 300.0 > 5000.0
-    assert blk.relations["F_ref"](p, *call) == 5000.0
+    assert vals["F_raw"] == pytest.approx(p.kp * 5.0 + 300.0)
+    assert vals["F_ref"] == 5000.0
     # the integral is driven back by (q_sat - q) / T_t, q_sat = 5000 - F_R the correction really obtained
     q, q_sat = p.kp * 5.0, 5000.0 - 300.0
-    assert blk.relations["d_I"](p, *call) == pytest.approx(p.ki * 5.0 + (q_sat - q) / p.tt)
+    assert vals["q"] == pytest.approx(q) and vals["q_sat"] == pytest.approx(q_sat)
+    assert vals["d_I"] == pytest.approx(p.ki * 5.0 + (q_sat - q) / p.tt)
     # inside the limits the integral just integrates the error
-    small = [dict(args, ref=10.01)[a] for a in order]
-    assert blk.relations["d_I"](p, *small) == pytest.approx(p.ki * 0.01)
-    assert blk.relations["F_ref"](p, *small) == pytest.approx(p.kp * 0.01 + 300.0)
+    small = _block_values(blk, p, dict(args, ref=10.01))
+    assert small["d_I"] == pytest.approx(p.ki * 0.01)
+    assert small["F_ref"] == pytest.approx(p.kp * 0.01 + 300.0)
 
 
 def test_a_second_derivation_on_a_closed_graph_keeps_the_first_loops_out_of_its_paths():
