@@ -27,12 +27,13 @@ jobs, CPU seconds of the compiling thread; the closed FCHEV loop of
   profile put 60 % of it in numba's copies of the IR made for each inlined call site
   (``inline_closurecall.copy_ir``, which copies the whole of the large inlined ``_eval``)
   and most of the rest in type inference.  Pasting the text costs nothing.
-* The relations and the input interpolation are still inlined at numba IR level, into
-  the one pasted evaluation, which is cheap when what is inlined is small.  Called
-  instead, they compiled each on its own (15 s for the FCHEV with the CPython wrappers,
-  8 s without) and LLVM did not inline all of them, nor the interpolation: the FCHEV
-  ran at 330–380 instead of 290 ns per step.  No dispatcher the Python side never calls
-  has the CPython and C wrappers.
+* The relations are still inlined at numba IR level, into the one pasted evaluation,
+  which is cheap when what is inlined is small.  Called instead, they compiled each on
+  its own (15 s for the FCHEV with the CPython wrappers, 8 s without) and LLVM did not
+  inline all of them: the FCHEV ran at 330–380 instead of 290 ns per step.  No
+  dispatcher the Python side never calls has the CPython and C wrappers.  The helpers
+  the relations call (an inversion's ``_f``, ``_clip``) stay calls: inlined as well,
+  the FCHEV compiled in 24 s instead of 9 s for 185 instead of 194 ns per step.
 * Sampling convention (Euler): a block due at step k updates at the end of step k - 1,
   from the t, states and values of that step's evaluation, the update pasted after the
   evaluation (reading its locals); only the first step of a run evaluates the graph
@@ -47,12 +48,24 @@ jobs, CPU seconds of the compiling thread; the closed FCHEV loop of
   straight-line body becoming a loop body for LLVM.
 * The parameter tuples are unpacked at the top of every evaluation, not once before the
   time loop: hoisted, their fields stay live across the whole loop and the FCHEV ran at
-  396 instead of 351 ns per step.
+  396 instead of 351 ns per step.  What is hoisted is the value of every relation of the
+  parameters alone (a saturation pressure, an Arrhenius factor), computed once per call.
+* Inside the loop every value is a local scalar: ``v`` is written only when the call
+  returns, and logged rows read the locals (70 stores a step); a block's sampling is
+  read off counters, not ``k % S``; each input keeps its current piece of table in
+  five locals (``lo, hi, ta, a, s``: `emr.inputs.segment`), looked up again only when
+  ``t`` leaves it, where an interpolation with its cursor ran at every step.  Parameter
+  tables are tuples of floats (`emr.Params.as_tuple`): an array in the parameters is
+  reference-counted by numba at every unpacking (``NRT_incref``/``NRT_decref`` took 15 %
+  of the FCHEV loop in a ``perf`` profile).
 * Figures before → after this layout (``benchmarks/core_loop.py``, ``--method rk4``,
   and the closed FCHEV loop over the whole WLTC with audit, CPU time of the loop):
   core loop Euler 108 → 75 ns per step, compile 4.5 → 2.0 s; RK4 459 → 358 ns per step,
   compile 4.4 → 2.4 s; FCHEV plant alone compile 5.0 → 3.6 s; closed FCHEV loop
-  compile 29 → 10–11 s, 365 → 346 ns per Euler step (6.2 s for the 18 million steps).
+  compile 29 → 10–11 s, 365 → 346 ns per Euler step (6.2 s for the 18 million steps);
+  then, with the local values, counters, pieces of table and tuples (best of 7 runs of
+  100 s of the cycle in one process, ``perf record`` to find where the time went):
+  254 → 190 ns per step.
 """
 from __future__ import annotations
 

@@ -241,12 +241,9 @@ class RoadLoad(Source):
                 + p.mass * p.gravity * p.slope)
 
     @staticmethod
-    def loss(p, v):
+    def loss(p, v, F):
         # everything the road takes leaves the vehicle (heat, air, potential energy)
-        w = v + p.wind_speed
-        return v * (p.mass * p.gravity * p.rolling * math.tanh(v / p.v_eps)
-                    + 0.5 * p.air_density * p.drag_coefficient * p.frontal_area * w * abs(w)
-                    + p.mass * p.gravity * p.slope)
+        return v * F
 
 
 class TorqueLoad(Source):
