@@ -47,6 +47,10 @@ class SourceLimitWarning(UserWarning):
 #: usable SOC ranges checked after a run
 SOC_RANGES = {"bat.soc": (0.1, 0.95), "sc.soc": (0.25, 1.0)}
 
+#: phases of WLTC class 3b [s] (UN GTR No. 15, annex 1): low, medium, high, extra-high
+WLTC_PHASES = (("low", 0.0, 589.0), ("medium", 589.0, 1022.0), ("high", 1022.0, 1477.0),
+               ("extra-high", 1477.0, 1800.0))
+
 #: converter output currents and the names of their references in the closed graph
 BRANCHES = (("fc", "chop_fc.i_O"), ("battery", "chop_bat.i_O"), ("supercapacitor", "chop_sc.i_O"))
 
@@ -91,6 +95,25 @@ def current_metrics(res, refs: dict[str, str]) -> dict:
             "current_branches": [k for k, _ in BRANCHES]}
 
 
+def soc_swing_by_phase(res) -> dict:
+    """SOC swing (max - min) of both storages, and the battery's net output [kWh], per WLTC phase.
+
+    Phases the run does not reach are left out; a cycle longer than the WLTC is cut
+    at 1800 s.  The battery energy is :math:`\\int u_B i_B\\,dt` at its terminals.
+    """
+    t = res.t
+    p_bat = res["bat.u"] * res["bat.i"]
+    out = {}
+    for name, lo, hi in WLTC_PHASES:
+        sel = (t >= lo) & (t <= hi)
+        if np.count_nonzero(sel) < 2 or t[-1] < hi - 1.0:
+            continue
+        sb, ss = res["bat.soc"][sel], res["sc.soc"][sel]
+        out[name] = {"battery": float(sb.max() - sb.min()), "supercapacitor": float(ss.max() - ss.min()),
+                     "battery_kwh": float(np.sum(0.5 * (p_bat[sel][1:] + p_bat[sel][:-1]) * np.diff(t[sel]))) / 3.6e6}
+    return out
+
+
 def summarize_run(res, cycle: DrivingCycle, refs: dict[str, str]) -> dict:
     """Every figure of one closed-loop run (see the module docstring)."""
     audit = res.energy_audit()
@@ -98,6 +121,7 @@ def summarize_run(res, cycle: DrivingCycle, refs: dict[str, str]) -> dict:
     s["soc"] = {"battery": [float(res["bat.soc"].min()), float(res["bat.soc"].max())],
                 "supercapacitor": [float(res["sc.soc"].min()), float(res["sc.soc"].max())]}
     s["soc_final"] = {"battery": res.final("bat.soc"), "supercapacitor": res.final("sc.soc")}
+    s["soc_swing_by_phase"] = soc_swing_by_phase(res)
     s["hydrogen_g"] = res.final("fc.m_H2")
     s["energy_balance_error"] = float(audit.max_relative_error)
     s["steps"] = int(res.info["steps"])
@@ -197,6 +221,11 @@ def claims_table(summary: dict) -> str:
                  f"SC {ref['soc']['supercapacitor'][0]:.3f}-{ref['soc']['supercapacitor'][1]:.3f}"))
     rows.append(("... read as: battery SOC swings less than the SC's", "yes, qualitative",
                  f"{'yes' if db < ds else 'NO'}: swing {db:.4f} vs {ds:.4f}"))
+    phases = ref.get("soc_swing_by_phase") or {}
+    if phases:
+        rows.append(("... per WLTC phase (swing battery / SC; battery output)", "-", "; ".join(
+            f"{k} {'yes' if v['battery'] < v['supercapacitor'] else 'NO'} {v['battery']:.3f}/"
+            f"{v['supercapacitor']:.3f}, {v['battery_kwh']:+.2f} kWh" for k, v in phases.items())))
     rows.append(("sampling time Ts (section 4)", "1e-4 s", f"{summary['solver']}, {summary['steps']} steps"))
     rows.append(("hydrogen consumed", "not given", f"{summary['hydrogen_g']:.1f} g"))
     rows.append(("energy balance (not in the paper)", "-", f"max relative error {summary['energy_balance_error']:.2e}"))

@@ -253,3 +253,28 @@ def test_tolerance_band_contains_the_reference():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert np.all(hi - lo >= 4.0 - 1e-9)
+
+
+def test_soc_swing_by_phase_splits_the_wltc_phases():
+    from models.fchev_reproduce import soc_swing_by_phase
+
+    class Run:
+        t = np.linspace(0.0, 1800.0, 18001)
+        cols = {"bat.soc": 0.6 - 1e-4 * t, "sc.soc": 0.8 + 0.1 * np.sin(t / 10.0),
+                "bat.u": np.full_like(t, 300.0), "bat.i": np.full_like(t, 12.0)}
+
+        def __getitem__(self, k):
+            return self.cols[k]
+
+    ph = soc_swing_by_phase(Run())
+    assert list(ph) == ["low", "medium", "high", "extra-high"]
+    assert ph["low"]["battery"] == pytest.approx(589e-4)
+    assert ph["extra-high"]["battery"] == pytest.approx(323e-4)
+    assert ph["medium"]["supercapacitor"] == pytest.approx(0.2, abs=1e-3)
+    # 3.6 kW for 589 s
+    assert ph["low"]["battery_kwh"] == pytest.approx(3.6 * 589 / 3600)
+    # a run that stops inside a phase reports only the phases it completed
+    short = Run()
+    short.t = Run.t[:7000]
+    short.cols = {k: v[:7000] for k, v in Run.cols.items()}
+    assert list(soc_swing_by_phase(short)) == ["low"]
