@@ -34,7 +34,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycle", default=str(DEFAULT_CYCLE), help="cycle CSV (C-WTVC by default)")
     ap.add_argument("--dt", type=float, default=DT, help="fixed step [s]")
-    ap.add_argument("--out", default="truck_results", help="directory for plots and summary.json")
+    ap.add_argument("--out", default="results/truck", help="directory for plots and summary.json")
     args = ap.parse_args(argv)
     if not Path(args.cycle).is_file():
         print(f"cycle file not found: {args.cycle} (give --cycle FILE)", file=sys.stderr)
