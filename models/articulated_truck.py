@@ -509,7 +509,7 @@ def reproduce_truck(args) -> int:
 
     Runs the three-source truck and its two-source counterpart over the cycle, writes
     ``fig10_three_sources.png``, ``fig11_two_sources.png`` and ``summary.json`` into
-    ``--out`` (``truck_results`` by default) and prints the figures beside the paper's.
+    ``--out`` (``results/truck`` by default) and prints the figures beside the paper's.
 
     Parameters
     ----------
@@ -524,7 +524,7 @@ def reproduce_truck(args) -> int:
     from . import truck_study
 
     cycle = load_cycle_arg(getattr(args, "cycle", None))
-    out = getattr(args, "out", None) or "truck_results"
+    out = getattr(args, "out", None) or "results/truck"
     s = truck_study.reproduce(cycle, out, dt=getattr(args, "dt", None) or truck_study.DT,
                               t_end=getattr(args, "t_end", None), method=getattr(args, "method", None) or "rk4")
     print(truck_study.table(s))
