@@ -265,8 +265,7 @@ def generate(graph, vg, method: str, audit: bool = True):
 
 
 def _loop_source(method: str, layout: Layout, unpack: list[str], hoisted: list[str], seg: list[str],
-                 body: list[str],
-                 stores: list[str], sampled: bool, pasted_update: list[str]) -> list[str]:
+                 body: list[str], stores: list[str], sampled: bool, pasted_update: list[str]) -> list[str]:
     """Source of ``_loop(k0, k1, last, ...)``: steps ``k0`` to ``k1``.
 
     The statements of ``_eval`` (``body``) appear once in the loop, as text: the loop

@@ -30,8 +30,9 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from scipy.integrate import trapezoid
 
-__all__ = ["CycleError", "DrivingCycle", "load_cycle_csv", "wltc_class3b"]
+__all__ = ["CycleError", "DrivingCycle", "load_cycle_csv", "wltc_class3b", "WLTC_3B_NAME", "WLTC_3B_PHASES"]
 
 #: The header a cycle CSV must start with.
 CSV_HEADER = ("time_s", "speed_kmh")
@@ -143,10 +144,7 @@ class DrivingCycle:
     @property
     def distance_km(self) -> float:
         """float : Distance covered, in km, by trapezoidal integration of speed."""
-        v = self.speed_ms
-        # Written out rather than np.trapezoid, which numpy < 2.0 lacks.
-        metres = 0.5 * np.sum((v[1:] + v[:-1]) * np.diff(self.time_s))
-        return float(metres) / 1000.0
+        return float(trapezoid(self.speed_ms, self.time_s)) / 1000.0
 
     @property
     def max_speed_kmh(self) -> float:
@@ -372,6 +370,13 @@ def _parse_rows(path: Path, reader) -> tuple[list[float], list[float]]:
     return times, speeds
 
 
+#: Name of the shipped WLTC class 3b cycle.
+WLTC_3B_NAME = "WLTC class 3b"
+#: Phases of WLTC class 3b [s] (UN GTR No. 15, annex 1): low, medium, high, extra-high.
+WLTC_3B_PHASES = (("low", 0.0, 589.0), ("medium", 589.0, 1022.0), ("high", 1022.0, 1477.0),
+                  ("extra-high", 1477.0, 1800.0))
+
+
 @functools.lru_cache(maxsize=None)
 def wltc_class3b() -> DrivingCycle:
     """Return the WLTC class 3b driving cycle.
@@ -393,4 +398,4 @@ def wltc_class3b() -> DrivingCycle:
     ref = resources.files(__package__ or "models").joinpath("data").joinpath("wltc_class3b.csv")
     # as_file gives a real path even when the package is imported from a zip.
     with resources.as_file(ref) as csv_path:
-        return load_cycle_csv(csv_path, name="WLTC class 3b")
+        return load_cycle_csv(csv_path, name=WLTC_3B_NAME)

@@ -20,10 +20,12 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 from emr import SimulationError
 
-from .cycles import CycleError, DrivingCycle, load_cycle_csv, wltc_class3b
+from .cycles import (WLTC_3B_NAME, WLTC_3B_PHASES, CycleError, DrivingCycle, load_cycle_csv,
+                     wltc_class3b)
 from .fchev_control import closed_loop
 
 #: WLTP speed tolerance: ±2 km/h around the trace, ±1 s in time.
@@ -46,10 +48,6 @@ class SourceLimitWarning(UserWarning):
 
 #: usable SOC ranges checked after a run
 SOC_RANGES = {"bat.soc": (0.1, 0.95), "sc.soc": (0.25, 1.0)}
-
-#: phases of WLTC class 3b [s] (UN GTR No. 15, annex 1): low, medium, high, extra-high
-WLTC_PHASES = (("low", 0.0, 589.0), ("medium", 589.0, 1022.0), ("high", 1022.0, 1477.0),
-               ("extra-high", 1477.0, 1800.0))
 
 #: converter output currents and the names of their references in the closed graph
 BRANCHES = (("fc", "chop_fc.i_O"), ("battery", "chop_bat.i_O"), ("supercapacitor", "chop_sc.i_O"))
@@ -104,13 +102,13 @@ def soc_swing_by_phase(res) -> dict:
     t = res.t
     p_bat = res["bat.u"] * res["bat.i"]
     out = {}
-    for name, lo, hi in WLTC_PHASES:
+    for name, lo, hi in WLTC_3B_PHASES:
         sel = (t >= lo) & (t <= hi)
         if np.count_nonzero(sel) < 2 or t[-1] < hi - 1.0:
             continue
         sb, ss = res["bat.soc"][sel], res["sc.soc"][sel]
         out[name] = {"battery": float(sb.max() - sb.min()), "supercapacitor": float(ss.max() - ss.min()),
-                     "battery_kwh": float(np.sum(0.5 * (p_bat[sel][1:] + p_bat[sel][:-1]) * np.diff(t[sel]))) / 3.6e6}
+                     "battery_kwh": float(trapezoid(p_bat[sel], t[sel])) / 3.6e6}
     return out
 
 
@@ -121,7 +119,9 @@ def summarize_run(res, cycle: DrivingCycle, refs: dict[str, str]) -> dict:
     s["soc"] = {"battery": [float(res["bat.soc"].min()), float(res["bat.soc"].max())],
                 "supercapacitor": [float(res["sc.soc"].min()), float(res["sc.soc"].max())]}
     s["soc_final"] = {"battery": res.final("bat.soc"), "supercapacitor": res.final("sc.soc")}
-    s["soc_swing_by_phase"] = soc_swing_by_phase(res)
+    # the phases are those of the WLTC: another cycle has none
+    if cycle.name == WLTC_3B_NAME:
+        s["soc_swing_by_phase"] = soc_swing_by_phase(res)
     s["hydrogen_g"] = res.final("fc.m_H2")
     s["energy_balance_error"] = float(audit.max_relative_error)
     s["steps"] = int(res.info["steps"])

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 from .truck_sources import FARADAY, M_H2
 
@@ -23,9 +24,7 @@ TABLE2 = {"k1": 0.00126, "k2": 0.00196, "k3": 0.0000593, "k4": 0.00147, "Kp": 1.
 
 
 def _trapz(y, t):
-    y = np.asarray(y, float)
-    t = np.asarray(t, float)
-    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+    return float(trapezoid(np.asarray(y, float), np.asarray(t, float)))
 
 
 def stack_hydrogen_g(t, i_fc, n_cells: int) -> float:
