@@ -107,8 +107,21 @@ i_O1max, i_O2max           20 A, 60 A      assumed    bus-side limits: 8.4 kW fr
                                                       stretch of the extra-high phase needs
                                                       it, or it empties the supercapacitor
 u_SCmax                    160 V           assumed    just below the rated 162 V
-SOC* battery / SC          0.60 / 0.75     assumed    charge-sustaining targets
-initial SOC battery / SC   0.60 / 0.75     assumed    start at the targets
+SOC* battery               0.60            assumed    charge-sustaining target
+SOC* SC at standstill      0.95            assumed    u = 154 V, room to 160 V for braking
+SOC* SC at speed v         √(0.95² − k_v   assumed    lowered by the kinetic energy braking
+                           v²), ≥ 0.55                would bring back (`ems_settings`):
+                                                      k_v = η_rec m_EV / (C_0 u_rated²); at
+                                                      the floor (89 V, 30 % of its energy)
+                                                      the SC still gives 27 kW at the 300 A
+                                                      limit of its current loop, above the
+                                                      25 kW the cycle's peak asks beyond
+                                                      the fuel cell
+η_rec (SC_RECOVERY_SHARE)  0.6             assumed    measured 0.69 of the kinetic energy
+                                                      released in recovery mode reached the
+                                                      storages over WLTC 3b (0.53 in the
+                                                      extra-high phase, more road loss)
+initial SOC battery / SC   0.60 / 0.95     assumed    start at the targets (at rest)
 EMS slopes, SOC gains      4 A/s (FC),     assumed    FC reference slow (its dynamics),
                            40 A/s (bat),              battery slope limited (its lifetime);
                            200 A per SOC              recharge ≤ 5 A (bat), ≤ 10 A (SC)
@@ -159,7 +172,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "bat": {"initial_soc": 0.60},
     "L_bat": {"inductance": 1.0e-3, "resistance": 10e-3},
     "chop_bat": {"efficiency": 0.96, "bidirectional": True},
-    "sc": {"initial_soc": 0.75},
+    "sc": {"initial_soc": 0.95},
     "L_sc": {"inductance": 0.1e-3, "resistance": 5e-3},
     "chop_sc": {"efficiency": 0.97, "bidirectional": True},
     "bus": {"n_inputs": 3},
@@ -176,7 +189,28 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 
 #: Energy-management settings of section 3.2 (see `models.strategies.fchev_ems`).
 EMS_DEFAULTS = {"i_O1max": 20.0, "i_O2max": 60.0, "u_SCmax": 160.0, "soc_bat_target": 0.60,
-                "soc_sc_target": 0.75}
+                "soc_sc_target": 0.95, "soc_sc_min": 0.55}
+
+#: Share of the vehicle's kinetic energy the supercapacitor keeps room for (η_rec of
+#: `models.strategies.fchev_ems.sc_target`): what braking brings back to it after the road
+#: load and the drivetrain losses.
+SC_RECOVERY_SHARE = 0.6
+
+
+def ems_settings(g: Graph, ems: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Strategy parameters for the plant ``g``: `EMS_DEFAULTS`, the speed coefficient of
+    the supercapacitor target, then ``ems`` over them.
+
+    .. math:: k_v = \\frac{\\eta_{rec}\\, m_{EV}}{C_0\\, u_{rated}^2}
+
+    Examples
+    --------
+    >>> round(ems_settings(plant())["k_v_sc"], 7)
+    0.0004572
+    """
+    sc = g["sc"].params
+    k_v = SC_RECOVERY_SHARE * g["chassis"].params.mass / (sc.C_0 * sc.rated_voltage ** 2)
+    return {**EMS_DEFAULTS, "k_v_sc": k_v, **dict(ems or {})}
 
 #: Bus-voltage reference [V].
 U_BUS_REF = 400.0
@@ -284,5 +318,6 @@ def rest_ratios(g: Graph) -> dict[str, float]:
             "drive.u_ref": 0.0}
 
 
-__all__ = ["build", "plant", "design", "rest_ratios", "DEFAULTS", "EMS_DEFAULTS", "SMC_GAINS", "PID_GAINS",
+__all__ = ["build", "plant", "design", "rest_ratios", "ems_settings", "DEFAULTS", "EMS_DEFAULTS",
+           "SC_RECOVERY_SHARE", "SMC_GAINS", "PID_GAINS",
            "U_BUS_REF"]

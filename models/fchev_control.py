@@ -45,7 +45,7 @@ from typing import Any
 
 from inversion import PID, BacksteppingSMC, derive_control
 
-from .fchev import EMS_DEFAULTS, PID_GAINS, SMC_GAINS, U_BUS_REF, build
+from .fchev import PID_GAINS, SMC_GAINS, U_BUS_REF, build, ems_settings
 from .strategies import FCHEVStrategy
 
 #: Boundary layer of the sliding-mode switching term [m/s].
@@ -59,6 +59,11 @@ T_MAX = 140.0
 #: Limits of the source inductor-current references [A]: the boost passes no reverse
 #: current; the storages are held where their derived current loops stay well damped.
 CURRENT_LIMITS = {"L_fc.i": (0.0, 260.0), "L_bat.i": (-100.0, 100.0), "L_sc.i": (-300.0, 300.0)}
+#: Converter ratios κ = u_h/u_bus are duty cycles of step-up (boost, bidirectional
+#: buck-boost) converters: 0 ≤ κ ≤ 1.  Within the cycle they never saturate; on a demand
+#: the sources cannot meet they hold the converters physical (an empty supercapacitor
+#: stops giving current instead of being driven to a negative voltage).
+RATIO_LIMITS = {"chop_fc.m": (0.0, 1.0), "chop_bat.m": (0.0, 1.0), "chop_sc.m": (0.0, 1.0)}
 
 
 def speed_controller(name: str, mass: float, f_max: float):
@@ -95,9 +100,9 @@ def control_options(g, cycle, controller: str = "smc") -> dict[str, Any]:
         "objectives": {"chassis.v": (cycle.time_s.copy(), cycle.speed_ms.copy()), "c_bus.u": U_BUS_REF},
         "tuning": ["chop_fc.m", "chop_bat.m", "chop_sc.m", "drive.u_ref"],
         "controllers": {"chassis": speed_controller(controller, g["chassis"].params.mass, f_max)},
-        "strategy": FCHEVStrategy("ems", **EMS_DEFAULTS),
+        "strategy": FCHEVStrategy("ems", **ems_settings(g)),
         "response_time": dict(RESPONSE),
-        "limits": {"L_arm.i": (-i_max, i_max), **CURRENT_LIMITS},
+        "limits": {"L_arm.i": (-i_max, i_max), **CURRENT_LIMITS, **RATIO_LIMITS},
         "controller": controller,
     }
 
@@ -114,7 +119,7 @@ def closed_loop(controller: str, cycle, overrides=None, ems: dict | None = None)
     overrides : mapping, optional
         Plant parameter overrides (`models.fchev.design`).
     ems : dict, optional
-        Strategy parameters replacing `models.fchev.EMS_DEFAULTS` entries.
+        Strategy parameters replacing those of `models.fchev.ems_settings`.
 
     Returns
     -------
@@ -126,11 +131,12 @@ def closed_loop(controller: str, cycle, overrides=None, ems: dict | None = None)
         (read from the blocks inverting the choppers' current relation).
     """
     g = build(overrides, cycle=cycle, controller=controller)
-    strategy = FCHEVStrategy("ems", **{**EMS_DEFAULTS, **(ems or {})})
+    strategy = FCHEVStrategy("ems", **ems_settings(g, ems))
     control = derive_control(g, strategy=strategy)
     refs = {f"{b.inverts}.i_O": b.reads for b in control.blocks
             if b.relation == "i_O" and b.inverts in ("chop_fc", "chop_bat", "chop_sc")}
     return control, refs
 
 
-__all__ = ["closed_loop", "control_options", "speed_controller", "SMC_PHI", "RESPONSE", "T_MAX", "CURRENT_LIMITS"]
+__all__ = ["closed_loop", "control_options", "speed_controller", "SMC_PHI", "RESPONSE", "T_MAX", "CURRENT_LIMITS",
+           "RATIO_LIMITS"]

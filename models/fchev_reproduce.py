@@ -119,6 +119,8 @@ def summarize_run(res, cycle: DrivingCycle, refs: dict[str, str]) -> dict:
     s["soc"] = {"battery": [float(res["bat.soc"].min()), float(res["bat.soc"].max())],
                 "supercapacitor": [float(res["sc.soc"].min()), float(res["sc.soc"].max())]}
     s["soc_final"] = {"battery": res.final("bat.soc"), "supercapacitor": res.final("sc.soc")}
+    # Fig. 13 read point by point: how far the battery's SOC stays below the SC's
+    s["soc_gap_min"] = float(np.min(res["sc.soc"] - res["bat.soc"]))
     # the phases are those of the WLTC: another cycle has none
     if cycle.name == WLTC_3B_NAME:
         s["soc_swing_by_phase"] = soc_swing_by_phase(res)
@@ -215,9 +217,10 @@ def claims_table(summary: dict) -> str:
     ref = smc or next(iter(c.values()))
     db = ref["soc"]["battery"][1] - ref["soc"]["battery"][0]
     ds = ref["soc"]["supercapacitor"][1] - ref["soc"]["supercapacitor"][0]
-    lower = ref["soc"]["battery"][1] < ref["soc"]["supercapacitor"][0]
-    rows.append(("battery SOC 'significantly lower' than the SC's (Fig. 13), as values", "yes, qualitative",
-                 f"{'yes' if lower else 'NO'}: battery {ref['soc']['battery'][0]:.3f}-{ref['soc']['battery'][1]:.3f}, "
+    gap = ref["soc_gap_min"]
+    rows.append(("battery SOC 'significantly lower' than the SC's (Fig. 13), at every instant", "yes, qualitative",
+                 f"{'yes' if gap > 0 else 'NO'}: SC - battery >= {gap:.3f}; battery "
+                 f"{ref['soc']['battery'][0]:.3f}-{ref['soc']['battery'][1]:.3f}, "
                  f"SC {ref['soc']['supercapacitor'][0]:.3f}-{ref['soc']['supercapacitor'][1]:.3f}"))
     rows.append(("... read as: battery SOC swings less than the SC's", "yes, qualitative",
                  f"{'yes' if db < ds else 'NO'}: swing {db:.4f} vs {ds:.4f}"))
@@ -305,6 +308,10 @@ def write_outputs(results: dict, summary: dict, refs: dict, cycle: DrivingCycle,
         ax.plot(r.t, r["bat.soc"] * 100, color=colors.get(name), lw=1.0, label=f"battery, {labels.get(name, name)}")
         ax.plot(r.t, r["sc.soc"] * 100, color=colors.get(name), lw=1.0, ls="--",
                 label=f"supercapacitor, {labels.get(name, name)}")
+    first = next(iter(results.values()))
+    # the strategy's SC target, lowered with speed (the reason the SC swings more)
+    ax.plot(first.t, first["ems.soc_sc_ref"] * 100, color="0.55", lw=0.6, ls=":",
+            label="supercapacitor target (strategy)")
     ax.set_ylabel("SOC [%]")
     ax.set_xlabel("time [s]")
     ax.set_title(f"States of charge (Fig. 13) — {solver}")

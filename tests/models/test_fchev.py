@@ -1,8 +1,11 @@
 """The FCHEV of the paper: plant, derived control, strategy and the claims of section 4.
 
 The closed loops are derived and compiled once per speed controller (module fixture)
-and run over the first 120 s of WLTC class 3b at the paper's step (Euler, 1e-4 s);
-the full cycle is `benchmarks/fchev_wltc.py` and ``emr reproduce fchev``.
+and run over the first 120 s of WLTC class 3b at the paper's step (Euler, 1e-4 s); the
+same compiled loops then run the whole cycle (18 M steps, a few seconds each, logged
+every 0.1 s) for the claims of section 4 that hang on the extra-high phase, where the
+fuel cell is short and all three sources work.  `benchmarks/fchev_wltc.py` times the
+full run and ``emr reproduce fchev`` draws it.
 """
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ from models.fchev import build, plant, rest_ratios
 from models.fchev_control import closed_loop
 from models.fchev_reproduce import (SourceLimitWarning, TrackingLostWarning, check_run, main, summarize_run,
                                    tolerance_band)
-from models.strategies.fchev_ems import MODE_ALL, MODE_FC, MODE_FC_BAT, MODE_RECOVERY, targets
+from models.strategies.fchev_ems import MODE_ALL, MODE_FC, MODE_FC_BAT, MODE_RECOVERY, sc_target, targets
 
 T_END = 120.0
 DT = 1e-4
@@ -110,7 +113,7 @@ def test_reproduce_reports_a_bad_cycle_file(tmp_path, capsys):
 # --- strategy -------------------------------------------------------------------------
 
 SETTINGS = dict(i_O1max=20.0, i_O2max=40.0, u_SCmax=160.0, soc_b_ref=0.6, soc_sc_ref=0.75, k_soc_b=200.0,
-                k_soc_sc=200.0, i_chg_b=5.0, i_chg_sc=10.0, i_dis_sc=10.0)
+                k_soc_sc=200.0, i_chg_b=5.0, i_chg_sc=10.0, i_dis_sc=10.0, soc_b_min=0.1)
 
 
 def ems(i_dem, u_sc=130.0, soc_bat=0.6, soc_sc=0.75):
@@ -122,6 +125,8 @@ def test_strategy_modes_of_section_3_2():
     assert ems(35.0, soc_bat=0.65) == (MODE_ALL, 20.0, 15.0)
     assert ems(80.0, soc_bat=0.65) == (MODE_ALL, 20.0, 40.0)          # the SC takes the rest
     assert ems(35.0, soc_bat=0.55, soc_sc=0.8) == (MODE_ALL, 20.0, 0.0)  # battery low: SC first
+    assert ems(35.0, soc_bat=0.55, soc_sc=0.7) == (MODE_ALL, 20.0, 15.0)  # ... until the SC's target
+    assert ems(35.0, soc_bat=0.09, soc_sc=0.7) == (MODE_ALL, 20.0, 0.0)  # battery protected
     # (2) battery above target: it discharges towards it, the FC gives the rest
     mode, i_fc, i_bat = ems(10.0, soc_bat=0.62)
     assert mode == MODE_FC_BAT and i_bat == pytest.approx(4.0) and i_fc == pytest.approx(6.0)
@@ -149,6 +154,27 @@ def runs():
         res = sim.run(T_END, control.inputs, log_dt=0.01)
         out[name] = (control, sim, res, refs, summarize_run(res, cycle, refs))
     return cycle, out
+
+
+def rerun(run, cycle: DrivingCycle, log_dt: float = 0.01):
+    """Run a compiled closed loop of `runs` on another cycle (the speed reference and its rate)."""
+    control, sim, _, refs, _ = run
+    inputs = dict(control.inputs)
+    ref_v = control.objectives["chassis.v"]
+    inputs[ref_v] = (cycle.time_s, cycle.speed_ms)
+    inputs[f"{ref_v}_rate"] = (cycle.time_s, cycle.acceleration())
+    return sim.run(float(cycle.time_s[-1]), inputs, log_dt=log_dt)
+
+
+@pytest.fixture(scope="module")
+def full(runs):
+    """Both compiled loops over the whole WLTC 3b: ``{name: (result, summary)}``."""
+    cycle = wltc_class3b()
+    out = {}
+    for name in ("smc", "pid"):
+        res = rerun(runs[1][name], cycle, log_dt=0.1)
+        out[name] = (res, summarize_run(res, cycle, runs[1][name][3]))
+    return out
 
 
 def test_control_comes_from_the_inversion(runs):
@@ -185,18 +211,66 @@ def test_converter_currents_follow_their_references(runs):
         assert len(s["current_rmse_a"]) == 3
         assert max(s["current_rmse_a"]) < 0.1
         assert max(s["current_max_error_a"]) < 2.0
-    # the three branches really carried current
-    res, refs = out["smc"][2], out["smc"][3]
-    for var in refs:
-        assert np.max(np.abs(res[var])) > 1.0
 
 
-def test_battery_soc_swings_less_than_supercapacitor(runs):
-    _, out = runs
-    soc = out["smc"][4]["soc"]
-    swing_b = soc["battery"][1] - soc["battery"][0]
-    swing_sc = soc["supercapacitor"][1] - soc["supercapacitor"][0]
-    assert 0 < swing_b < swing_sc
+def test_full_cycle_claims_of_section_4(full):
+    smc, pid = full["smc"][1], full["pid"][1]
+    # Fig. 10: both follow the WLTC, the sliding mode better
+    assert not smc["tracking_lost"] and not pid["tracking_lost"]
+    assert smc["speed_rmse_kmh"] < pid["speed_rmse_kmh"]
+    assert smc["speed_max_error_kmh"] < pid["speed_max_error_kmh"] < 2.0
+    # Fig. 11-12: the three converter currents follow their references
+    for s in (smc, pid):
+        assert max(s["current_rmse_a"]) < 0.1 and max(s["current_max_error_a"]) < 2.0
+        assert s["energy_balance_error"] < 1e-3
+    assert 90.0 < smc["hydrogen_g"] < 140.0
+
+
+def test_extra_high_phase_uses_all_three_sources(runs, full):
+    res = full["smc"][0]
+    eh = res.t >= 1477.0
+    for var in runs[1]["smc"][3]:
+        assert np.max(np.abs(res[var][eh])) > 10.0
+    # 131 km/h asks more than the stack gives: the FC converter runs at i_O1max, the
+    # battery gives the deficit the supercapacitor cannot
+    assert np.max(res["ems.i_fc"][eh]) == pytest.approx(20.0)
+    assert np.mean(res["ems.mode"][eh] == MODE_ALL) > 0.2
+    assert np.all(np.abs(res["c_bus.u"] - 400.0) < 40.0)
+
+
+def test_battery_soc_swings_less_than_supercapacitor(full):
+    # Fig. 13: the SC target falls with speed, so the SC gives its energy first and the
+    # battery swings less, over the cycle and in each phase
+    for name in ("smc", "pid"):
+        res, s = full[name]
+        soc = s["soc"]
+        swing_b = soc["battery"][1] - soc["battery"][0]
+        swing_sc = soc["supercapacitor"][1] - soc["supercapacitor"][0]
+        assert 0.2 < swing_b < swing_sc - 0.05
+        phases = s["soc_swing_by_phase"]
+        assert list(phases) == ["low", "medium", "high", "extra-high"]
+        assert all(v["battery"] < v["supercapacitor"] for v in phases.values())
+        # the SC went down to its target floor at speed, not below
+        assert 0.55 - 0.02 < soc["supercapacitor"][0] < 0.6
+        # "the SOC of the battery is significantly lower than that of the SC", at every instant
+        assert s["soc_gap_min"] > 0.0
+        assert s["soc_gap_min"] == pytest.approx(np.min(res["sc.soc"] - res["bat.soc"]))
+
+
+def test_supercapacitor_target_falls_with_speed():
+    # δ*(v)² = δ0² - k_v v², floored
+    assert sc_target(0.0, 0.95, 5e-4, 0.5) == pytest.approx(0.95)
+    assert sc_target(30.0, 0.95, 5e-4, 0.5) == pytest.approx(np.sqrt(0.95**2 - 0.45))
+    assert sc_target(40.0, 0.95, 5e-4, 0.5) == 0.5
+    assert sc_target(40.0, 0.75, 0.0, 0.5) == 0.75      # k_v = 0: the fixed target
+
+
+def test_ems_speed_coefficient_follows_the_design():
+    from models.fchev import SC_RECOVERY_SHARE, ems_settings
+    g = plant({"vehicle.mass": 1500.0, "sc.C_0": 100.0})
+    k = ems_settings(g)["k_v_sc"]
+    assert k == pytest.approx(SC_RECOVERY_SHARE * 1500.0 / (100.0 * 162.0**2))
+    assert ems_settings(g, {"k_v_sc": 0.0})["k_v_sc"] == 0.0
 
 
 def test_closed_loop_energy_balance_closes(runs):
@@ -225,23 +299,32 @@ def test_bus_voltage_is_held(runs):
 def test_unfollowable_cycle_warns_and_summary_says_tracking_lost(runs):
     _, out = runs
     control, sim = out["smc"][0], out["smc"][1]
-    # 0 → 130 km/h in 6 s: 6 m/s², twice what the machine's torque can give
-    cycle = DrivingCycle("sprint", [0.0, 2.0, 8.0, 20.0], [0.0, 0.0, 130.0, 130.0])
+    # 0 → 130 km/h in 6 s: 6 m/s², twice what the machine's torque can give; then 130 km/h
+    # held, 17 kW beyond the fuel cell, on a battery started at 0.3
+    cycle = DrivingCycle("sprint", [0.0, 2.0, 8.0, 150.0], [0.0, 0.0, 130.0, 130.0])
     inputs = dict(control.inputs)
     ref_v = control.objectives["chassis.v"]
     inputs[ref_v] = (cycle.time_s, cycle.speed_ms)
     inputs[f"{ref_v}_rate"] = (cycle.time_s, cycle.acceleration())
-    res = sim.run(20.0, inputs, log_dt=0.01)
+    res = sim.run(150.0, inputs, initial={"bat.soc": 0.3}, log_dt=0.01)
     summary = summarize_run(res, cycle, out["smc"][3])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         msgs = check_run("smc", summary)
     kinds = {type(w.message) for w in caught}
-    # the force saturates, and the supercapacitor, taking what the other sources cannot, runs low
+    # the force saturates; the SC, held at its floor by the strategy, leaves the deficit to
+    # the battery, which runs to its protection; then the SC gives all it has
     assert TrackingLostWarning in kinds and SourceLimitWarning in kinds
     assert summary["tracking_lost"] and 2.0 < summary["tracking_lost_at_s"] < 8.0
     assert "tracking lost" in msgs[0] and "saturate" in msgs[0]
-    assert any("supercapacitor SOC" in m for m in msgs)
+    assert any("battery SOC" in m for m in msgs) and any("supercapacitor SOC" in m for m in msgs)
+    floor = res.t < 60.0
+    assert np.min(res["sc.soc"][floor & (res.t > 40.0)]) > 0.53
+    # the converters stay physical: duty cycles within [0, 1], the emptied SC at no
+    # negative voltage, the bus sagging but positive
+    for m in ("chop_fc.m", "chop_bat.m", "chop_sc.m"):
+        assert np.all((res[m] >= 0.0) & (res[m] <= 1.0))
+    assert np.min(res["sc.u"]) > -1.0 and np.min(res["c_bus.u"]) > 100.0
 
 
 def test_tolerance_band_contains_the_reference():
