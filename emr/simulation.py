@@ -230,7 +230,6 @@ class Simulation:
         SAMPLE = self._sample_steps()
         DUE = np.zeros(SAMPLE.size, dtype=np.bool_)
         ns = self._ns
-        args = (self.params, TT, VV, OFF, CNT, CUR)
         if self.engine == "numba" and not self._warm:
             # compile on a throw-away copy so that compile time is measured apart
             tc = time.perf_counter()

@@ -7,7 +7,8 @@
 'chop.m → chop.u_h → L.i → chop.i_O → mot.T → gear.T_out → wheel.F → chassis.v'
 """
 from .controllers import IP, P, PI, PID, BacksteppingSMC, Controller, SlidingMode
-from .derive import Block, Control, derive_control
+from .control import Block, Control
+from .derive import derive_control
 from .errors import (CriterionError, GainError, HeldTuningInputWarning, InversionError, LoopSeparationWarning,
                      NumericInversionWarning, UnreachableObjectiveError)
 from .paths import TuningPath, find_path

@@ -263,8 +263,6 @@ def write_outputs(results: dict, summary: dict, refs: dict, cycle: DrivingCycle,
 
     # Fig. 10: speed tracking and its error
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
-    any_res = next(iter(results.values()))
-    t = any_res.t
     ax1.plot(cycle.time_s, cycle.speed_kmh, "k-", lw=1.0, label=f"reference ({cycle.name})")
     for name, res in results.items():
         ax1.plot(res.t, res["chassis.v"] * 3.6, color=colors.get(name), lw=0.8, label=labels.get(name, name))
@@ -347,7 +345,7 @@ def main(args) -> int:
         print(f"warning: {w.message}")
     cycle = cycle.truncated(summary["t_end_s"]) if summary["t_end_s"] < cycle.time_s[-1] else cycle
     print(claims_table(summary))
-    print(f"\nwall time per run: " + ", ".join(f"{k} {v['wall_s']:.2f} s ({v['steps']} steps, compile "
+    print("\nwall time per run: " + ", ".join(f"{k} {v['wall_s']:.2f} s ({v['steps']} steps, compile "
                                                 f"{v['compile_s']:.1f} s)" for k, v in summary["controllers"].items()))
     out = Path(args.out) if getattr(args, "out", None) else Path("fchev_results")
     files = write_outputs(results, summary, refs, cycle, out)

@@ -5,12 +5,10 @@ import math
 
 import numpy as np
 import pytest
-from pydantic import Field
 from scipy.linalg import expm
 from scipy.sparse.linalg import expm_multiply
 
 import emr
-from emr import ELECTRICAL, EFFORT, IN, OUT, TRANSLATION, Params, Port, Source
 from emr.library import VoltageSink, ForceSource as Force
 from emr.library import Chassis, DCMachine, Inductor, RoadLoad, ShaftInertia, TorqueLoad, VoltageSource
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import emr
-from emr import FLOW, IN, OUT, ROTATION, CausalityError, MonoConversion, Port, Var
+from emr import FLOW, IN, OUT, ROTATION, CausalityError, MonoConversion, Port
 from emr.library import (Capacitor, Chassis, CurrentSource, DCBus, DCMachine, Gearbox, Inductor,
                          ResistiveLoad, RoadLoad, ShaftInertia, VoltageSource, Wheel)
 

@@ -1,7 +1,6 @@
 """Validated, frozen parameter models (emr/params.py)."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from pydantic import Field, ValidationError
 

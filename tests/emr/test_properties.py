@@ -9,7 +9,7 @@ from pydantic import Field
 from scipy.linalg import expm
 
 import emr
-from emr import ELECTRICAL, EFFORT, IN, OUT, TRANSLATION, ControlBlock, Params, Port, Source, Var
+from emr import ControlBlock, Params, Var
 from emr.examples import ev_demo
 from emr.library import VoltageSink, ForceSource as Force
 from emr.library import (Capacitor, Chassis, Chopper, CurrentSource, DCBus, DCMachine, Gearbox, Inductor,

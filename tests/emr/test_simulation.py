@@ -9,7 +9,7 @@ from pydantic import Field
 
 import emr
 import emr.simulation
-from emr import (ELECTRICAL, EFFORT, OUT, TRANSLATION, CompileError, ControlBlock, EMRError, InputError, Params,
+from emr import (ELECTRICAL, EFFORT, OUT, CompileError, ControlBlock, EMRError, InputError, Params,
                  Port, SimulationError, Source, Var)
 from emr.library import ForceSource as Force
 from emr.library import (Capacitor, Chassis, Chopper, Gearbox, Inductor, ResistiveLoad, RoadLoad, VoltageSource)
@@ -237,7 +237,7 @@ def test_sampled_control_block_updates_at_its_sample_time():
     g.feed("ch.delta", "ctl.a")
     sim = g.compile(dt=1e-3, method="rk4", engine="python")
     res = sim.run(0.2, log_every=1)
-    a, v, t = res["ctl.a"], res["ch.v"], res.t
+    a, v = res["ctl.a"], res["ch.v"]
     # held between samples: one value per 10 steps, set from the speed at the sample
     for k in range(0, 200, 10):
         assert np.all(a[k:k + 10] == a[k])

@@ -5,7 +5,7 @@ import inspect
 
 import pytest
 
-MODULES = ["inversion", "inversion.derive", "inversion.strategy", "inversion.controllers", "inversion.paths",
+MODULES = ["inversion", "inversion.derive", "inversion.rules", "inversion.control", "inversion.strategy", "inversion.controllers", "inversion.paths",
            "inversion.blocks", "inversion.cli", "inversion.examples", "inversion.errors"]
 
 
