@@ -92,7 +92,7 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
         for ``(times, values)`` it is derived from the samples (`numpy.gradient`), for a
         callable by a centred difference, for a number it is 0; for a reference given at
         run time the law differentiates its reference through a first-order filter
-        (``FILTER_RATIO`` times faster than the loop), to which ``ref.<name>_rate``, when
+        (`inversion.rules.FILTER_RATIO` times faster than the loop), to which ``ref.<name>_rate``, when
         fed, is added as a feedforward (exact when the fed rate is).  `Block.rate` and
         `Control.describe` say which.
     tuning : list of str or dict

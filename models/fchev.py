@@ -108,6 +108,7 @@ i_O1max, i_O2max           20 A, 60 A      assumed    bus-side limits: 8.4 kW fr
                                                       it, or it empties the supercapacitor
 u_SCmax                    160 V           assumed    just below the rated 162 V
 SOC* battery               0.60            assumed    charge-sustaining target
+battery protection         SOC 0.1         assumed    below it the battery gives no current
 SOC* SC at standstill      0.95            assumed    u = 154 V, room to 160 V for braking
 SOC* SC at speed v         √(0.95² − k_v   assumed    lowered by the kinetic energy braking
                            v²), ≥ 0.55                would bring back (`ems_settings`):
@@ -117,10 +118,13 @@ SOC* SC at speed v         √(0.95² − k_v   assumed    lowered by the kineti
                                                       limit of its current loop, above the
                                                       25 kW the cycle's peak asks beyond
                                                       the fuel cell
-η_rec (SC_RECOVERY_SHARE)  0.6             assumed    measured 0.69 of the kinetic energy
+η_rec (SC_RECOVERY_SHARE)  0.5             assumed    the target matters at high speed:
+                                                      there, 0.53 of the kinetic energy
                                                       released in recovery mode reached the
-                                                      storages over WLTC 3b (0.53 in the
-                                                      extra-high phase, more road loss)
+                                                      storages (extra-high phase of WLTC 3b,
+                                                      SMC, Euler; 0.69 over the whole
+                                                      cycle, less road loss at low speed);
+                                                      the floor is reached at 130 km/h
 initial SOC battery / SC   0.60 / 0.95     assumed    start at the targets (at rest)
 EMS slopes, SOC gains      4 A/s (FC),     assumed    FC reference slow (its dynamics),
                            40 A/s (bat),              battery slope limited (its lifetime);
@@ -189,12 +193,12 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 
 #: Energy-management settings of section 3.2 (see `models.strategies.fchev_ems`).
 EMS_DEFAULTS = {"i_O1max": 20.0, "i_O2max": 60.0, "u_SCmax": 160.0, "soc_bat_target": 0.60,
-                "soc_sc_target": 0.95, "soc_sc_min": 0.55}
+                "soc_sc_target": 0.95, "soc_sc_min": 0.55, "soc_bat_min": 0.1}
 
 #: Share of the vehicle's kinetic energy the supercapacitor keeps room for (η_rec of
 #: `models.strategies.fchev_ems.sc_target`): what braking brings back to it after the road
 #: load and the drivetrain losses.
-SC_RECOVERY_SHARE = 0.6
+SC_RECOVERY_SHARE = 0.5
 
 
 def ems_settings(g: Graph, ems: Mapping[str, Any] | None = None) -> dict[str, Any]:

@@ -39,14 +39,15 @@ kinetic energy that braking would bring back stays constant, the usual rule of
 supercapacitor storage in traction (the storage is emptied by accelerating, refilled by
 braking).  With ``k_v_sc = 0`` the target is the fixed ``soc_sc_target`` of the paper's
 reading.  Over WLTC 3b with the FCHEV defaults (SMC, Euler 1e-4 s) the battery SOC
-swings 0.36 and the supercapacitor's 0.44; with the fixed target 0.75, 0.44 and 0.28.
+swings 0.36 and the supercapacitor's 0.44, and stays 0.10 or more below it; with the
+fixed target 0.75, 0.44 and 0.28.
 
 The block is sampled every ``ts`` seconds (`RuleBasedStrategy` of ``inversion``).
 """
 from __future__ import annotations
 
 import numba
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from emr import Params, Var
 from inversion import RuleBasedStrategy
@@ -123,9 +124,11 @@ def _ramp(previous, target, rate, ts):
 class FCHEVStrategy(RuleBasedStrategy):
     """Rule-based energy management of section 3.2 (four modes), sampled every ``ts``.
 
-    Outputs (discrete states): ``i_fc`` and ``i_bat``, references of the fuel-cell and
-    battery converter output currents [A]; ``mode`` (1–4).  The supercapacitor branch
-    takes the rest of the demand.
+    Inputs (measured): the demanded bus current, the supercapacitor voltage, both SOCs
+    and the vehicle speed ``v`` (for the supercapacitor target, `sc_target`).  Outputs
+    (discrete states): ``i_fc`` and ``i_bat``, references of the fuel-cell and battery
+    converter output currents [A]; ``mode`` (1–4); ``soc_sc_ref``, the supercapacitor
+    target at the present speed.  The supercapacitor branch takes the rest of the demand.
 
     Examples
     --------
@@ -151,6 +154,14 @@ class FCHEVStrategy(RuleBasedStrategy):
         fc_rate: float = Field(4.0, gt=0, description="slope limit of the fuel-cell reference [A/s]")
         bat_rate: float = Field(40.0, gt=0, description="slope limit of the battery reference [A/s]")
         ts: float = Field(1e-3, gt=0, description="sample time of the strategy [s]")
+
+        @model_validator(mode="after")
+        def _sc_floor(self):
+            # the floor is a lowest target: above the standstill target it would replace it
+            if self.soc_sc_min > self.soc_sc_target:
+                raise ValueError(f"soc_sc_min = {self.soc_sc_min:g} is above soc_sc_target = "
+                                 f"{self.soc_sc_target:g} (the target at standstill)")
+            return self
 
     inputs = {"i_dem": Var("A", "bus current demanded by the control", required=True),
               "u_sc": Var("V", "measured supercapacitor voltage", required=True),

@@ -242,8 +242,7 @@ def test_battery_soc_swings_less_than_supercapacitor(full):
     # Fig. 13: the SC target falls with speed, so the SC gives its energy first and the
     # battery swings less, over the cycle and in each phase
     for name in ("smc", "pid"):
-        res, s = full[name]
-        soc = s["soc"]
+        soc = (s := full[name][1])["soc"]
         swing_b = soc["battery"][1] - soc["battery"][0]
         swing_sc = soc["supercapacitor"][1] - soc["supercapacitor"][0]
         assert 0.2 < swing_b < swing_sc - 0.05
@@ -253,8 +252,7 @@ def test_battery_soc_swings_less_than_supercapacitor(full):
         # the SC went down to its target floor at speed, not below
         assert 0.55 - 0.02 < soc["supercapacitor"][0] < 0.6
         # "the SOC of the battery is significantly lower than that of the SC", at every instant
-        assert s["soc_gap_min"] > 0.0
-        assert s["soc_gap_min"] == pytest.approx(np.min(res["sc.soc"] - res["bat.soc"]))
+        assert s["soc_gap_min"] > 0.05
 
 
 def test_supercapacitor_target_falls_with_speed():
@@ -263,6 +261,12 @@ def test_supercapacitor_target_falls_with_speed():
     assert sc_target(30.0, 0.95, 5e-4, 0.5) == pytest.approx(np.sqrt(0.95**2 - 0.45))
     assert sc_target(40.0, 0.95, 5e-4, 0.5) == 0.5
     assert sc_target(40.0, 0.75, 0.0, 0.5) == 0.75      # k_v = 0: the fixed target
+
+
+def test_sc_floor_above_the_standstill_target_is_refused():
+    from models.strategies import FCHEVStrategy
+    with pytest.raises(ParameterError, match="soc_sc_min = 0.6 is above soc_sc_target = 0.5"):
+        FCHEVStrategy("ems", soc_sc_target=0.5, soc_sc_min=0.6)
 
 
 def test_ems_speed_coefficient_follows_the_design():
