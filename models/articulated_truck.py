@@ -519,10 +519,14 @@ def reproduce_truck(args) -> int:
     Returns
     -------
     int
-        Exit code (0).
+        Exit code (0; 2 for options the truck study does not take).
     """
     from . import truck_study
 
+    if getattr(args, "settings", None):
+        print(f"error: --set is not supported by 'reproduce truck' (got {', '.join(args.settings)}); "
+              "the truck's parameters are in models.articulated_truck.TruckSpec")
+        return 2
     cycle = load_cycle_arg(getattr(args, "cycle", None))
     out = getattr(args, "out", None) or "results/truck"
     s = truck_study.reproduce(cycle, out, dt=getattr(args, "dt", None) or truck_study.DT,

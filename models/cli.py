@@ -1,7 +1,9 @@
 """``emr reproduce``: rerun the studies of the reference papers.
 
-* ``emr reproduce fchev [--out DIR] [--cycle FILE] [--t-end S] [--dt S] [--method M]`` — the
-  fuel-cell hybrid car, both speed controllers (`models.fchev_reproduce`);
+* ``emr reproduce fchev [--out DIR] [--cycle FILE] [--t-end S] [--dt S] [--method M]
+  [--set KEY=VALUE ...]`` — the fuel-cell hybrid car, both speed controllers
+  (`models.fchev_reproduce`); ``--set`` changes a plant parameter (``sc.C_0=100``,
+  ``vehicle.mass=1400``) or a strategy setting (``ems.k_v_sc=0``);
 * ``emr reproduce truck --cycle FILE`` — the fuel-cell articulated truck
   (``models.articulated_truck.reproduce``).
 
@@ -28,6 +30,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--t-end", type=float, default=None, help="stop after this many seconds")
     parser.add_argument("--dt", type=float, default=None, help="fixed step [s]")
     parser.add_argument("--method", default=None, help="fixed-step method: euler or rk4")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+                        help="fchev: a plant parameter (element.parameter=value, vehicle.mass=value) or a "
+                             "strategy setting (ems.parameter=value); repeatable")
 
 
 def run(args: argparse.Namespace) -> int:

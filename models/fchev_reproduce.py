@@ -22,11 +22,13 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import trapezoid
 
-from emr import SimulationError
+from emr import ParameterError, SimulationError
 
 from .cycles import (WLTC_3B_NAME, WLTC_3B_PHASES, CycleError, DrivingCycle, load_cycle_csv,
                      wltc_class3b)
+from .fchev import ems_settings, plant
 from .fchev_control import closed_loop
+from .strategies import FCHEVStrategy
 
 #: WLTP speed tolerance: ±2 km/h around the trace, ±1 s in time.
 TOLERANCE_KMH = 2.0
@@ -152,9 +154,57 @@ def check_run(name: str, summary: dict) -> list[str]:
     return msgs
 
 
+def parse_settings(items) -> tuple[dict, dict]:
+    """``["sc.C_0=100", "ems.k_v_sc=0"]`` → plant overrides and strategy settings.
+
+    Keys ``ems.<name>`` go to the strategy (`models.strategies.FCHEVStrategy`), every
+    other key to the plant (`models.fchev.design`: ``element.parameter`` or
+    ``vehicle.mass``).  Values are numbers, or ``true``/``false``.  The settings are
+    checked here, before anything runs.
+
+    Raises
+    ------
+    ParameterError
+        A malformed item, or a key or value the plant or the strategy refuses (the
+        message names it).
+
+    Examples
+    --------
+    >>> parse_settings(["vehicle.mass=1400", "ems.k_v_sc=0"])
+    ({'vehicle.mass': 1400.0}, {'k_v_sc': 0.0})
+    """
+    overrides, ems = {}, {}
+    for item in items or ():
+        key, sep, text = str(item).partition("=")
+        key, text = key.strip(), text.strip()
+        if not sep or "." not in key or not text:
+            raise ParameterError(f"--set {item!r}: give KEY=VALUE with KEY 'element.parameter' or "
+                                 "'ems.parameter'")
+        low = text.lower()
+        if low in ("true", "false"):
+            value = low == "true"
+        else:
+            try:
+                value = float(text)
+            except ValueError:
+                raise ParameterError(f"--set {item!r}: value {text!r} is not a number (or true/false)") from None
+        el, _, name = key.partition(".")
+        if el == "ems":
+            ems[name] = value
+        else:
+            overrides[key] = value
+    g = plant(overrides)
+    FCHEVStrategy("ems", **ems_settings(g, ems))
+    return overrides, ems
+
+
 def run_study(cycle: DrivingCycle | None = None, *, t_end: float | None = None, dt: float = DT,
-              method: str = METHOD, controllers=("smc", "pid"), overrides=None, log_dt: float = LOG_DT):
+              method: str = METHOD, controllers=("smc", "pid"), overrides=None, ems=None,
+              log_dt: float = LOG_DT):
     """Run the closed loop once per speed controller.
+
+    ``overrides`` are plant parameters (`models.fchev.design`), ``ems`` strategy settings
+    (`models.fchev.ems_settings`); both are recorded in the summary (``settings``).
 
     Returns
     -------
@@ -173,7 +223,7 @@ def run_study(cycle: DrivingCycle | None = None, *, t_end: float | None = None, 
     t_stop = n * dt
     results, runs, refs = {}, {}, {}
     for name in controllers:
-        control, refs = closed_loop(name, cycle, overrides=overrides)
+        control, refs = closed_loop(name, cycle, overrides=overrides, ems=ems)
         sim = control.graph.compile(dt=dt, method=method)
         stopped = None
         try:
@@ -191,6 +241,7 @@ def run_study(cycle: DrivingCycle | None = None, *, t_end: float | None = None, 
         runs[name]["warnings"] = check_run(name, runs[name])
     first = runs[controllers[0]]
     summary = {"cycle": cycle.name, "t_end_s": t_stop, "solver": first["solver"],
+               "settings": {"plant": dict(overrides or {}), "ems": dict(ems or {})},
                "controllers": runs,
                **{k: first[k] for k in ("soc", "hydrogen_g", "energy_balance_error", "steps", "current_rmse_a",
                                         "tracking_lost")},
@@ -230,6 +281,11 @@ def claims_table(summary: dict) -> str:
             f"{k} {'yes' if v['battery'] < v['supercapacitor'] else 'NO'} {v['battery']:.3f}/"
             f"{v['supercapacitor']:.3f}, {v['battery_kwh']:+.2f} kWh" for k, v in phases.items())))
     rows.append(("sampling time Ts (section 4)", "1e-4 s", f"{summary['solver']}, {summary['steps']} steps"))
+    settings = summary.get("settings") or {}
+    changed = {**settings.get("plant", {}), **{f"ems.{k}": v for k, v in settings.get("ems", {}).items()}}
+    if changed:
+        rows.append(("settings changed from the defaults (--set)", "-",
+                     ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in changed.items())))
     rows.append(("hydrogen consumed", "not given", f"{summary['hydrogen_g']:.1f} g"))
     rows.append(("energy balance (not in the paper)", "-", f"max relative error {summary['energy_balance_error']:.2e}"))
     for name, r in c.items():
@@ -332,7 +388,8 @@ def main(args) -> int:
     """``emr reproduce fchev``: run, print the claims table, write figures and summary."""
     try:
         cycle = load_cycle_csv(args.cycle) if getattr(args, "cycle", None) else wltc_class3b()
-    except CycleError as exc:
+        overrides, ems = parse_settings(getattr(args, "settings", None))
+    except (CycleError, ParameterError) as exc:
         print(f"error: {exc}")
         return 1
     dt = args.dt if getattr(args, "dt", None) else DT
@@ -340,18 +397,19 @@ def main(args) -> int:
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        results, summary, refs = run_study(cycle, t_end=getattr(args, "t_end", None), dt=dt, method=method)
+        results, summary, refs = run_study(cycle, t_end=getattr(args, "t_end", None), dt=dt, method=method,
+                                           overrides=overrides, ems=ems)
     for w in caught:
         print(f"warning: {w.message}")
     cycle = cycle.truncated(summary["t_end_s"]) if summary["t_end_s"] < cycle.time_s[-1] else cycle
     print(claims_table(summary))
     print("\nwall time per run: " + ", ".join(f"{k} {v['wall_s']:.2f} s ({v['steps']} steps, compile "
                                                 f"{v['compile_s']:.1f} s)" for k, v in summary["controllers"].items()))
-    out = Path(args.out) if getattr(args, "out", None) else Path("fchev_results")
+    out = Path(args.out) if getattr(args, "out", None) else Path("results/fchev")
     files = write_outputs(results, summary, refs, cycle, out)
     print(f"wrote {len(files)} files to {out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
 
-__all__ = ["run_study", "summarize_run", "speed_metrics", "current_metrics", "tolerance_band", "claims_table",
+__all__ = ["run_study", "parse_settings", "summarize_run", "speed_metrics", "current_metrics", "tolerance_band", "claims_table",
            "write_outputs", "main", "TrackingLostWarning", "SourceLimitWarning"]

@@ -9,6 +9,7 @@ full run and ``emr reproduce fchev`` draws it.
 """
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -18,8 +19,8 @@ from emr import ParameterError
 from models.cycles import CycleError, DrivingCycle, load_cycle_csv, wltc_class3b
 from models.fchev import build, plant, rest_ratios
 from models.fchev_control import closed_loop
-from models.fchev_reproduce import (SourceLimitWarning, TrackingLostWarning, check_run, main, summarize_run,
-                                   tolerance_band)
+from models.fchev_reproduce import (SourceLimitWarning, TrackingLostWarning, check_run, main, parse_settings,
+                                   summarize_run, tolerance_band)
 from models.strategies.fchev_ems import MODE_ALL, MODE_FC, MODE_FC_BAT, MODE_RECOVERY, sc_target, targets
 
 T_END = 120.0
@@ -108,6 +109,39 @@ def test_reproduce_reports_a_bad_cycle_file(tmp_path, capsys):
         t_end = dt = method = None
     assert main(Args()) == 1
     assert "cycle file not found" in capsys.readouterr().out
+
+
+def test_settings_split_between_plant_and_strategy():
+    overrides, ems = parse_settings(["vehicle.mass=1400", "ems.k_v_sc=0", "chop_fc.bidirectional=false",
+                                     " sc.C_0 = 100 "])
+    assert overrides == {"vehicle.mass": 1400.0, "chop_fc.bidirectional": False, "sc.C_0": 100.0}
+    assert ems == {"k_v_sc": 0.0}
+    assert parse_settings([]) == ({}, {})
+
+
+@pytest.mark.parametrize("item, match", [
+    ("mass=3", "--set 'mass=3': give KEY=VALUE"),
+    ("sc.C_0", "--set 'sc.C_0': give KEY=VALUE"),
+    ("ems.k_v_sc=fast", "value 'fast' is not a number"),
+    ("ems.foo=1", "element 'ems': unknown parameter 'foo'"),
+    ("ems.soc_sc_min=0.99", "soc_sc_min = 0.99 is above soc_sc_target"),
+    ("sc.C_0=-1", "element 'sc': parameter 'C_0'"),
+    ("tank.volume=3", "override 'tank.volume'"),
+])
+def test_bad_settings_name_what_is_wrong(item, match):
+    with pytest.raises(ParameterError, match=re.escape(match)):
+        parse_settings([item])
+
+
+def test_reproduce_refuses_bad_settings_before_running(tmp_path, capsys):
+    class Args:
+        cycle = None
+        out = str(tmp_path / "out")
+        t_end = dt = method = None
+        settings = ["ems.i_O1max=-5"]
+    assert main(Args()) == 1
+    assert "parameter 'i_O1max'" in capsys.readouterr().out
+    assert not (tmp_path / "out").exists()
 
 
 # --- strategy -------------------------------------------------------------------------

@@ -158,3 +158,8 @@ def test_reproduce_writes_the_summary(tmp_path, runs):
     assert (tmp_path / "fig11_two_sources.png").is_file()
     assert "why they differ" in truck_study.table(s)
     assert np.isfinite(data["aheff_reduction_pct"])
+
+
+def test_reproduce_truck_refuses_settings_it_does_not_take(capsys):
+    assert main(["reproduce", "truck", "--set", "fc.R_i=0.1"]) == 2
+    assert "--set is not supported by 'reproduce truck'" in capsys.readouterr().out
