@@ -411,5 +411,5 @@ def main(args) -> int:
     return 0
 
 
-__all__ = ["run_study", "parse_settings", "summarize_run", "speed_metrics", "current_metrics", "tolerance_band", "claims_table",
-           "write_outputs", "main", "TrackingLostWarning", "SourceLimitWarning"]
+__all__ = ["run_study", "parse_settings", "summarize_run", "speed_metrics", "current_metrics", "tolerance_band",
+           "claims_table", "write_outputs", "main", "TrackingLostWarning", "SourceLimitWarning"]

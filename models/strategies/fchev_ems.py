@@ -143,7 +143,8 @@ class FCHEVStrategy(RuleBasedStrategy):
         u_SCmax: float = Field(160.0, gt=0, description="supercapacitor voltage above which it stops recovering [V]")
         soc_bat_target: float = Field(0.6, gt=0, lt=1, description="battery SOC target SOC*_B [-]")
         soc_bat_min: float = Field(0.1, ge=0, lt=1, description="battery SOC below which it gives no more current [-]")
-        soc_sc_target: float = Field(0.75, gt=0, lt=1, description="supercapacitor SOC target SOC*_SC at standstill [-]")
+        soc_sc_target: float = Field(0.75, gt=0, lt=1,
+                                     description="supercapacitor SOC target SOC*_SC at standstill [-]")
         k_v_sc: float = Field(0.0, ge=0, description="lowering of the SC target with speed, k_v of sc_target [s²/m²]")
         soc_sc_min: float = Field(0.55, gt=0, lt=1, description="lowest SC SOC target at any speed [-]")
         k_soc_bat: float = Field(200.0, ge=0, description="battery current per unit of SOC gap [A]")
