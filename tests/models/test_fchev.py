@@ -190,14 +190,14 @@ def runs():
     return cycle, out
 
 
-def rerun(run, cycle: DrivingCycle, log_dt: float = 0.01):
+def rerun(run, cycle: DrivingCycle, log_dt: float = 0.01, initial=None):
     """Run a compiled closed loop of `runs` on another cycle (the speed reference and its rate)."""
-    control, sim, _, refs, _ = run
+    control, sim, _, _, _ = run
     inputs = dict(control.inputs)
     ref_v = control.objectives["chassis.v"]
     inputs[ref_v] = (cycle.time_s, cycle.speed_ms)
     inputs[f"{ref_v}_rate"] = (cycle.time_s, cycle.acceleration())
-    return sim.run(float(cycle.time_s[-1]), inputs, log_dt=log_dt)
+    return sim.run(float(cycle.time_s[-1]), inputs, initial=initial, log_dt=log_dt)
 
 
 @pytest.fixture(scope="module")
@@ -336,15 +336,10 @@ def test_bus_voltage_is_held(runs):
 
 def test_unfollowable_cycle_warns_and_summary_says_tracking_lost(runs):
     _, out = runs
-    control, sim = out["smc"][0], out["smc"][1]
     # 0 → 130 km/h in 6 s: 6 m/s², twice what the machine's torque can give; then 130 km/h
     # held, 17 kW beyond the fuel cell, on a battery started at 0.3
     cycle = DrivingCycle("sprint", [0.0, 2.0, 8.0, 150.0], [0.0, 0.0, 130.0, 130.0])
-    inputs = dict(control.inputs)
-    ref_v = control.objectives["chassis.v"]
-    inputs[ref_v] = (cycle.time_s, cycle.speed_ms)
-    inputs[f"{ref_v}_rate"] = (cycle.time_s, cycle.acceleration())
-    res = sim.run(150.0, inputs, initial={"bat.soc": 0.3}, log_dt=0.01)
+    res = rerun(out["smc"], cycle, initial={"bat.soc": 0.3})
     summary = summarize_run(res, cycle, out["smc"][3])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
