@@ -17,11 +17,13 @@ from .params import Params
 from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
 from . import modelfile, registry
 from .registry import register
+from .saturation import SaturationWarning
 from .study import Case, Study, StudyError
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "SaturationWarning",
     "Graph", "Link", "Element", "Source", "Accumulation", "MonoConversion", "MultiConversion",
     "MonoCoupling", "MultiCoupling", "ControlBlock", "Params", "Port", "PortRef", "Var",
     "Domain", "Quantity", "DOMAINS", "ELECTRICAL", "TRANSLATION", "ROTATION", "HYDRAULIC", "THERMAL",

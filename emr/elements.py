@@ -478,6 +478,10 @@ class ControlBlock(Element, abstract=True):
     #: where the loop is static), "settling_s": settling time of the loop [s]}``; None
     #: for any other block.
     loop: ClassVar[dict | None] = None
+    #: The outputs a block limits, for the run's saturation check (`emr.saturation`):
+    #: ``{output: (the same before its limits, settling time of its loop [s], loop)}``;
+    #: None for a block that limits nothing.
+    limited: ClassVar[dict | None] = None
 
     def __init__(self, name: str, *, inverts: str | None = None, sample_time: float | None = None,
                  **params: Any):

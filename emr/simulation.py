@@ -27,6 +27,7 @@ from .elements import Element
 from .errors import CompileError, EMRError, InputError, ParameterError, SimulationError
 from .inputs import pack, to_table
 from .params import build_params
+from .saturation import warn_saturations
 from .results import Result
 
 FIXED = ("euler", "rk4", "rosenbrock")
@@ -502,6 +503,7 @@ class Simulation:
         res = Result(self, LOG if row == LOG.shape[0] else LOG[:row].copy(), info)
         if status:
             self._raise_nonfinite(res, t_last, x, v)
+        res.info["saturations"] = warn_saturations(self.graph, res)
         return res
 
     def _raise_nonfinite(self, res, t, x, v):

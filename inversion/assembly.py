@@ -141,6 +141,21 @@ def settle_holds(closed, obj_source, start, initial):
             el.discrete[z] = Var(old.unit, old.description, val, old.required)
 
 
+def start_values(closed) -> dict[str, float]:
+    """Every variable of the closed loop at t = 0 (holds started, run inputs of ``meta`` at 0)."""
+    sim = closed.compile(dt=_common_step(closed), method="euler", engine="python", audit=False)
+    inputs = {}
+    for q, given in closed.meta.get("inputs", {}).items():
+        if q in sim.inputs and given is not None and not callable(given):
+            try:
+                t, v = to_table(q, given, 0.0, 1.0, None)
+                inputs[q] = float(np.interp(0.0, t, v))
+            except EMRError:
+                pass
+    with np.errstate(all="ignore"):
+        return sim.evaluate(0.0, inputs)
+
+
 def _common_step(graph) -> float:
     # the largest step of at most 1 s that every positive sample time is a whole multiple of
     from fractions import Fraction
@@ -154,4 +169,4 @@ def _common_step(graph) -> float:
     return float(step)
 
 
-__all__ = ["BlockSpec", "settle_holds"]
+__all__ = ["BlockSpec", "settle_holds", "start_values"]

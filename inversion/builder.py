@@ -64,6 +64,13 @@ class Assembly:
         Canonical objective → the input giving the rate of its reference.
     rate_how : dict of str to str
         Canonical objective → how the rate of its reference is derived (when known here).
+    carried : frozenset of str
+        Path variables whose inverting block computes the range reachable from below
+        (`inversion.rules.ranges`).
+    ranges : dict of str to (str, str)
+        Canonical variable → the two qualified outputs giving the ends of its range.
+    range_feeds : list of (str, str, int)
+        (block input, variable, end): range inputs to feed once every block is built.
     """
 
     names: set[str] = field(default_factory=set)
@@ -79,6 +86,9 @@ class Assembly:
     objective_sources: dict[str, str] = field(default_factory=dict)
     objective_rates: dict[str, str] = field(default_factory=dict)
     rate_how: dict[str, str] = field(default_factory=dict)
+    carried: frozenset[str] = frozenset()
+    ranges: dict[str, tuple[str, str]] = field(default_factory=dict)
+    range_feeds: list[tuple[str, str, int]] = field(default_factory=list)
 
     @classmethod
     def for_graph(cls, graph: Graph) -> Assembly:

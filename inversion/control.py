@@ -44,6 +44,14 @@ class Block:
         Measurements read through a one-step hold (they depend on a tuning input).
     estimated : list of str
         Tuning inputs read through their estimator rather than measured.
+    limits : dict of str to str
+        For each reference the block outputs, how it is limited (the limits given,
+        and the range the chain below reaches, `inversion.rules.ranges`).
+    anti_windup : str or None
+        How a controller's integral is kept from winding up.
+    tuning_note : str or None
+        Why the automatic tuning aimed at its settling time (the graph's order of
+        loops, the range the chain below reaches).
     rate : str or None
         Where a controller whose law uses the rate of its reference (sliding modes)
         takes it: the reference block's ``<ref>_rate`` input (with how it was derived)
@@ -87,6 +95,9 @@ class Block:
     element: Any = None
     estimated: list[str] = field(default_factory=list)
     rate: str | None = None
+    limits: dict = field(default_factory=dict)
+    anti_windup: str | None = None
+    tuning_note: str | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready description (``inf`` limits as None)."""
@@ -99,6 +110,10 @@ class Block:
                      outer=self.outer, separation=_json_num(self.separation), reference_rate=self.rate)
         elif self.gains:
             d["criteria"] = dict(self.gains)
+        if self.limits:
+            d["limits"] = dict(self.limits)
+        if self.anti_windup:
+            d["anti_windup"] = self.anti_windup
         return d
 
 
@@ -201,6 +216,8 @@ class Control:
         lines = [f"inversion-based control of '{self.plant.name}'"]
         for k, p in enumerate(self.tuning_paths, 1):
             lines.append(f"path {k}: {p}  ({p.integrations} accumulation(s))")
+            if p.why:
+                lines.append(f"      why: {p.why}")
         lines.append("blocks (outer loops first):")
         for b in self.blocks:
             if b.kind == ESTIMATOR:
@@ -219,6 +236,13 @@ class Control:
                 if b.outer is not None:
                     lines.append(f"      inside '{b.outer}': separation ×{b.separation:.3g} "
                                  f"(aimed ×{self.separation:g})")
+                if b.tuning_note:
+                    lines.append(f"      tuning: {b.tuning_note}")
+                if b.anti_windup:
+                    lines.append(f"      anti-windup: {b.anti_windup}")
+            for q, how in b.limits.items():
+                if how != "unlimited":
+                    lines.append(f"      {q}_ref limited to {how}")
             if b.kind in (DISTRIBUTION, WEIGHTING) and b.gains:
                 lines.append("      criteria: " + ", ".join(f"{k} ← {v}" for k, v in b.gains.items()))
             if b.measured:

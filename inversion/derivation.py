@@ -93,6 +93,12 @@ class Derivation:
         2 % settling time of the objective loops [s], or element → seconds.
     separation : float
         Loop separation factor aimed at (> 1).
+    objective_times : Mapping of str to (float, str)
+        Canonical objective → the settling time its loop aims at [s] when no gains are
+        given, and why (`inversion.timing.objective_times`: a loop loaded by another
+        settles faster than it).
+    avoid : frozenset of str
+        Variables kept off the tuning paths (``derive_control(avoid=…)``).
     """
 
     graph: Graph
@@ -113,13 +119,17 @@ class Derivation:
     held: frozenset[str] = frozenset()
     response_time: float | Mapping[str, float] | None = None
     separation: float = SEPARATION
+    objective_times: Mapping[str, tuple[float, str]] = field(default_factory=dict)
+    avoid: frozenset[str] = frozenset()
 
     def __post_init__(self):
         # frozen all the way down: read-only views of copies, tuples, a frozen graph
         put = object.__setattr__
         if self.variables is None:
             put(self, "variables", self.graph.variables())
-        for name in ("objectives", "controllers", "limits", "supplies", "measured", "compensated"):
+        put(self, "avoid", frozenset(self.avoid))
+        for name in ("objectives", "controllers", "limits", "supplies", "measured", "compensated",
+                     "objective_times"):
             put(self, name, MappingProxyType(dict(getattr(self, name))))
         names = {q: q for q in self.objectives}
         names.update(self.objective_names)

@@ -59,14 +59,16 @@ import networkx as nx
 from emr import Graph
 from emr.errors import EMRError
 
-from .assembly import settle_holds
+from .assembly import settle_holds, start_values
 from .builder import Assembly
 from .control import CONTROLLER, DIRECT, Block, Control
 from .controllers import Controller
 from .derivation import DEFAULT_RESPONSE, INF, SEPARATION, Derivation
 from .errors import CriterionError, HeldTuningInputWarning, InversionError
 from .resolve import canonical, resolve
+from .start import apply_ramps, ramp_plan
 from .rules import RULES, reference_block, rule_for, weighting
+from .rules.ranges import carried_set, feed_ranges
 from .rules.relations import initial_value
 from .warn import warn
 
@@ -76,7 +78,7 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
                    controllers: dict[str, Controller] | None = None, strategy=None,
                    measured=None, compensate=None, limits: dict[str, tuple[float, float]] | None = None,
                    response_time: float | dict[str, float] | None = None,
-                   separation: float = SEPARATION) -> Control:
+                   separation: float = SEPARATION, avoid=None) -> Control:
     """Derive the inversion-based control of ``graph``.
 
     Parameters
@@ -122,8 +124,14 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
     response_time : float or dict
         2 % settling time of the objective loops [s], or ``{element: seconds}`` for any
         loop; inner loops are ``separation`` times faster than the loop around them.
+        An objective loop without a given time settles in `DEFAULT_RESPONSE`, or
+        ``separation`` times faster than a loop that loads it (`inversion.timing`).
     separation : float
         Loop separation factor (> 1).
+    avoid : list of str
+        Variables no tuning path may cross (``["bat.T"]``).  Whatever the list, a path
+        never crosses a source (its reaction, off the power chain) while another path
+        reaches the objective (`inversion.paths`).
 
     Returns
     -------
@@ -146,12 +154,13 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
     ['controller', 'direct', 'direct', 'direct', 'estimator', 'direct', 'controller', 'direct']
     """
     d = resolve(graph, objectives, tuning, controllers=controllers, strategy=strategy, measured=measured,
-                compensate=compensate, limits=limits, response_time=response_time, separation=separation)
+                compensate=compensate, limits=limits, response_time=response_time, separation=separation,
+                avoid=avoid)
     control = close(d, build(d))
     # what was asked (not what was resolved from meta): enough to derive the same control again
     given = dict(objectives=objectives, tuning=tuning, controllers=controllers, strategy=strategy,
                  measured=measured, compensate=compensate, limits=limits, response_time=response_time,
-                 separation=separation)
+                 separation=separation, avoid=list(avoid) if avoid is not None and not isinstance(avoid, str) else avoid)
     control.request = {k: v for k, v in given.items() if v is not None and not (k == "separation" and v == SEPARATION)}
     return control
 
@@ -204,6 +213,7 @@ def build(d: Derivation, rules=RULES) -> Assembly:
     Assembly
     """
     asm = Assembly.for_graph(d.graph)
+    asm.carried = carried_set(d, rules)
     reference_block(d, asm)
     vg = d.variables
 
@@ -219,6 +229,7 @@ def build(d: Derivation, rules=RULES) -> Assembly:
         rule_for(d, x, preds, el, rules).apply(d, asm, x, preds, el)
     for t in d.tunings:
         asm.feeds[t] = asm.references[t]
+    feed_ranges(asm)
     check_held_tuning_inputs(d, asm)
     return asm
 
@@ -321,6 +332,11 @@ def close(d: Derivation, asm: Assembly) -> Control:
         # a ratio starts at 1 (a divisor of the inverses): the fixed point at 0 is singular
         start[t] = min(max(1.0, lo), hi)
     settle_holds(closed, asm.objective_sources, start, initial_value)
+    plan = ramp_plan(d, asm.blocks, start_values(closed))
+    if plan:
+        apply_ramps(d, plan, asm.objective_sources, run_inputs)
+        closed.meta["inputs"].update(run_inputs)
+        settle_holds(closed, asm.objective_sources, start, initial_value)
     objectives = {d.objective_names[q]: src for q, src in asm.objective_sources.items()}
     return Control(g, closed, list(d.paths), asm.blocks, objectives, run_inputs, st, d.separation)
 

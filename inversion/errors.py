@@ -53,9 +53,18 @@ class HeldTuningInputWarning(UserWarning):
     """
 
 
+class OffChainPathWarning(UserWarning):
+    """A tuning path crosses a variable off the power chain (a source's reaction or state)."""
+
+
+class InitialStateWarning(UserWarning):
+    """An objective starts far from its reference: the control ramps the reference up."""
+
+
 class LoopSeparationWarning(UserWarning):
     """An inner loop is not faster than its outer loop by the stated separation factor."""
 
 
 __all__ = ["InversionError", "UnreachableObjectiveError", "CriterionError", "GainError",
-           "NumericInversionWarning", "LoopSeparationWarning", "HeldTuningInputWarning"]
+           "NumericInversionWarning", "LoopSeparationWarning", "HeldTuningInputWarning", "OffChainPathWarning",
+           "InitialStateWarning"]

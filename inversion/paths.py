@@ -17,6 +17,19 @@ Variables of control blocks are never on a tuning path: a graph that already hol
 derived control (a second derivation on ``control.graph``) keeps its loops out of the
 search, otherwise a path through a controller's integrator would count as one more
 accumulation.
+
+**The power chain.**  Inversion walks the chain from the objective back to the tuning
+input, element by element, through the links that carry the power: conversions,
+accumulations and couplings.  A source is an end of the chain.  A path that enters a
+source by the variable it receives and leaves it by the one it imposes (``chop.i_O →
+bat.u → chop.u_h``) goes out of the chain and back in through the source's reaction;
+with a source whose state sets its voltage (a temperature, a state of charge) the
+"most accumulations" rule would even prefer that detour, and the control would try to
+heat the battery to drive the motor.  So the nodes of a source are off the power chain
+(`off_chain`) except at the ends of a path; a path through them is taken only when no
+other reaches the objective, with an `inversion.errors.OffChainPathWarning` naming it.
+``avoid=`` keeps any variable off the paths, without fallback.  Each path says why it
+was chosen (`TuningPath.why`).
 """
 from __future__ import annotations
 
@@ -26,12 +39,15 @@ from itertools import pairwise
 import networkx as nx
 
 from emr import ControlBlock
-from emr.elements import COUPLING_MONO, COUPLING_MULTI
+from emr.elements import COUPLING_MONO, COUPLING_MULTI, SOURCE
 
-from .errors import InversionError, UnreachableObjectiveError
+from .errors import InversionError, OffChainPathWarning, UnreachableObjectiveError
+from .warn import warn
 
 #: Simple paths examined per (tuning input, objective) pair before the search stops.
 MAX_PATHS = 20000
+#: Simple paths examined to say which were refused as off the power chain.
+MAX_REFUSED = 2000
 
 
 @dataclass
@@ -46,11 +62,18 @@ class TuningPath:
         Canonical objective.
     nodes : list of str
         From the tuning input to the objective, ``d:`` nodes included.
+    why : str
+        Why this path was chosen over the others (`find_path`).
+    off_chain : tuple of str
+        The variables of the path that are off the power chain (empty unless no path on
+        the chain reaches the objective).
     """
 
     tuning: str
     objective: str
     nodes: list[str]
+    why: str = ""
+    off_chain: tuple[str, ...] = ()
 
     @property
     def variables(self) -> list[str]:
@@ -83,9 +106,36 @@ def augmented(vg) -> nx.DiGraph:
     return h
 
 
+def off_chain(vg, h: nx.DiGraph | None = None) -> dict[str, str]:
+    """The variables off the power chain, each with the reason: ``{node: reason}``.
+
+    Every variable computed by a source element (its imposed voltage, force or torque,
+    its internal states and their derivatives, its internal variables) is off the
+    chain: a source ends a chain and a tuning path may start or end there, never cross
+    it.  ``h`` is the `augmented` graph when already built.
+    """
+    h = augmented(vg) if h is None else h
+    out: dict[str, str] = {}
+    for n in h:
+        info = vg.vars.get(n.split(":", 1)[-1])
+        if info is None or info.element is None:
+            continue
+        el = vg.graph.elements.get(info.element)
+        if el is not None and el.kind == SOURCE:
+            what = "state" if info.role == "state" else "variable"
+            out[n] = f"{what} of source '{el.name}' (its reaction, off the power chain)"
+    return out
+
+
 def find_path(vg, tuning: str, objective: str, others: set[str] = frozenset(), h: nx.DiGraph | None = None,
-              stops: set[str] = frozenset()):
+              stops: set[str] = frozenset(), avoid: set[str] = frozenset(), graph: str = "graph"):
     """The tuning path from ``tuning`` to ``objective``, or None when there is none.
+
+    Among the simple paths on the power chain (no node of `off_chain` but at the ends,
+    none of ``avoid``), the one crossing the most accumulations is kept, then the
+    shortest; relations reading another tuning input are avoided where a path exists
+    without them.  Only when no path on the chain reaches the objective is a path
+    through a source taken, with an `OffChainPathWarning`.
 
     Parameters
     ----------
@@ -100,6 +150,11 @@ def find_path(vg, tuning: str, objective: str, others: set[str] = frozenset(), h
     stops : set of str
         Other objectives: the path may not pass through them (nor through their
         derivative nodes ``d:…``).
+    avoid : set of str
+        Canonical variables no path may cross (states are left out with their
+        derivative node).
+    graph : str
+        Name of the graph (for the warning).
     """
     h = augmented(vg) if h is None else h
     if tuning not in h or objective not in h:
@@ -112,26 +167,72 @@ def find_path(vg, tuning: str, objective: str, others: set[str] = frozenset(), h
     up = nx.ancestors(h, objective) | {objective}
     keep = down & up
     blocked = {n for o in stops if o != objective for n in (o, f"d:{o}")}
+    blocked |= {n for q in avoid for n in (q, f"d:{q}")}
     keep -= blocked
+    ends = {tuning, objective}
+    off = {n: why for n, why in off_chain(vg, h).items() if n in keep and n not in ends}
     banned = {n for o in others if o in h for n in h.successors(o)} - {objective}
-    for avoid in (banned, set()):
-        sub = h.subgraph(keep - avoid)
+    refused: dict[str, int] = {}
+    for tier, avoid_now in enumerate((banned | set(off), set(off), banned, set())):
+        sub = h.subgraph(keep - avoid_now)
         if tuning not in sub or objective not in sub or not nx.has_path(sub, tuning, objective):
             continue
-        best = None
+        best, count = None, 0
         for k, path in enumerate(nx.all_simple_paths(sub, tuning, objective)):
+            count += 1
             score = (-sum(1 for n in path if n.startswith("d:")), len(path))
             if best is None or score < best[0]:
                 best = (score, path)
             if k >= MAX_PATHS:
                 break
-        if best is not None:
-            return TuningPath(tuning, objective, best[1])
+        if best is None:
+            continue
+        nodes = best[1]
+        if tier < 2 and off:
+            refused = _refused(h.subgraph(keep), tuning, objective, off)
+        crossed = tuple(n for n in nodes if n in off and not n.startswith("d:"))
+        p = TuningPath(tuning, objective, nodes, _why(nodes, count, refused, crossed, off, avoid), crossed)
+        if crossed:
+            warn(f"graph '{graph}': the only tuning path from '{tuning}' to '{objective}' crosses "
+                 f"{', '.join(f'{n} ({off[n]})' for n in crossed)}: {p}. The control acts through that "
+                 "feedback; check the chain (a source between the tuning input and the objective?) or give "
+                 "another tuning input", OffChainPathWarning)
+        return p
     return None
 
 
+def _refused(sub: nx.DiGraph, tuning: str, objective: str, off: dict[str, str]) -> dict[str, int]:
+    """``{reason: number of simple paths}`` of the paths through ``off`` nodes (at most `MAX_PATHS` examined)."""
+    out: dict[str, int] = {}
+    for k, path in enumerate(nx.all_simple_paths(sub, tuning, objective)):
+        first = next((n for n in path if n in off), None)
+        if first is not None:
+            why = off[first].split(" (")[0]
+            out[why] = out.get(why, 0) + 1
+        if k >= MAX_REFUSED:
+            break
+    return out
+
+
+def _why(nodes, count, refused, crossed, off, avoid) -> str:
+    """The reason a path was chosen, for `inversion.control.Control.describe`."""
+    acc = [n[2:] for n in nodes if n.startswith("d:")]
+    crossing = f"{len(acc)} accumulation(s): {', '.join(acc)}" if acc else "no accumulation"
+    if count == 1:
+        text = f"the only path on the power chain ({crossing})"
+    else:
+        text = f"crosses the most accumulations, then shortest, of {count} paths on the power chain ({crossing})"
+    if crossed:
+        text = f"no path on the power chain; this one crosses {', '.join(crossed)} ({crossing})"
+    if refused:
+        text += "; refused: " + ", ".join(f"{n} path(s) through a {why}" for why, n in sorted(refused.items()))
+    if avoid:
+        text += f"; avoided as asked: {', '.join(sorted(avoid))}"
+    return text
+
+
 def assign_paths(vg, objectives, tunings, tuning_map=None, *, from_meta=False, names=None, graph="graph",
-                 branches=frozenset()):
+                 branches=frozenset(), avoid=frozenset()):
     """Assign the tuning inputs to the objectives and find their paths.
 
     A path ends at the first objective it meets: it never passes through another
@@ -164,6 +265,8 @@ def assign_paths(vg, objectives, tunings, tuning_map=None, *, from_meta=False, n
         Coupling branches the strategy gives a criterion for (``ratio:`` or
         ``reference:``): each one that the tuning input of a path reaches is added as a
         parallel branch of that path (`branch_paths`).
+    avoid : set of str
+        Canonical variables no path may cross (``derive_control(avoid=…)``).
 
     Returns
     -------
@@ -191,7 +294,7 @@ def assign_paths(vg, objectives, tunings, tuning_map=None, *, from_meta=False, n
         return names.get(o, o)
 
     def path(t, o):
-        return find_path(vg, t, o, set(tunings) - {t}, h, stops)
+        return find_path(vg, t, o, set(tunings) - {t}, h, stops, avoid, graph)
 
     if tuning_map is not None:
         for o, ins in tuning_map.items():
@@ -223,7 +326,7 @@ def assign_paths(vg, objectives, tunings, tuning_map=None, *, from_meta=False, n
                 f"objective '{name(o)}' of graph '{graph}' is reached by no tuning input "
                 f"(unreachable from {', '.join(tunings)})", objective=o, inputs=list(tunings))
     paths = [p for o in objs for p in found[o]]
-    extra = branch_paths(vg, paths, branches, tunings, h, stops)
+    extra = branch_paths(vg, paths, branches, tunings, h, stops, avoid)
     # each parallel branch listed after the path it forks from
     paths = [q for p in paths for q in [p, *(b for b in extra if (b.tuning, b.objective) == (p.tuning, p.objective))]]
     r = path_order(paths)
@@ -238,7 +341,7 @@ def assign_paths(vg, objectives, tunings, tuning_map=None, *, from_meta=False, n
     return tunings, paths
 
 
-def branch_paths(vg, paths, branches, tunings, h=None, stops=frozenset()) -> list[TuningPath]:
+def branch_paths(vg, paths, branches, tunings, h=None, stops=frozenset(), avoid=frozenset()) -> list[TuningPath]:
     """The parallel branches of ``paths`` through the coupling branches ``branches``.
 
     A tuning chain may fork and join again: one machine drives both wheels through a
@@ -266,10 +369,11 @@ def branch_paths(vg, paths, branches, tunings, h=None, stops=frozenset()) -> lis
                 continue
             for b in sorted(q for q in h.predecessors(y) if q in branches and q not in on and q not in stops):
                 tail = p.nodes[i:]
-                q = find_path(vg, p.tuning, b, set(tunings) - {p.tuning}, h, set(stops) | set(tail))
+                q = find_path(vg, p.tuning, b, set(tunings) - {p.tuning}, h, set(stops) | set(tail), avoid)
                 if q is None:
                     continue
-                new = TuningPath(p.tuning, p.objective, q.nodes + tail)
+                new = TuningPath(p.tuning, p.objective, q.nodes + tail,
+                                 f"parallel branch through '{b}', which the strategy gives a criterion", q.off_chain)
                 on.update(new.nodes)
                 out.append(new)
                 todo.append(new)
@@ -311,4 +415,5 @@ def path_order(paths) -> nx.DiGraph:
     return r
 
 
-__all__ = ["MAX_PATHS", "TuningPath", "assign_paths", "augmented", "branch_paths", "find_path", "path_order"]
+__all__ = ["MAX_PATHS", "MAX_REFUSED", "TuningPath", "assign_paths", "augmented", "branch_paths", "find_path",
+           "off_chain", "path_order"]

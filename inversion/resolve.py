@@ -25,11 +25,13 @@ from .controllers import Controller
 from .derivation import SEPARATION, Derivation
 from .errors import InversionError
 from .paths import assign_paths
+from .timing import objective_times
 from .strategy import RATIO, REFERENCE, WEIGHT, resolve_strategy
 
 
 def resolve(graph: Graph, objectives=None, tuning=None, *, controllers=None, strategy=None, measured=None,
-            compensate=None, limits=None, response_time=None, separation: float = SEPARATION) -> Derivation:
+            compensate=None, limits=None, response_time=None, separation: float = SEPARATION,
+            avoid=None) -> Derivation:
     """The resolved inputs of a derivation (arguments as for `inversion.derive_control`).
 
     An argument left None takes its default from ``graph.meta``.
@@ -58,11 +60,27 @@ def resolve(graph: Graph, objectives=None, tuning=None, *, controllers=None, str
     held = algebraic_descendants(vg, tunings)
     # a branch the strategy distributes to is on the chain of the input reaching it
     branches = {key[1] for key in supplies if key[0] in (RATIO, REFERENCE)}
+    avoided = resolve_avoid(graph, vg, avoid if avoid is not None else meta.get("avoid", ()))
     tunings, paths = assign_paths(vg, objs, tunings, tuning_map, from_meta=tuning is None, names=names,
-                                  graph=graph.name, branches=branches)
+                                  graph=graph.name, branches=branches, avoid=avoided)
+    rt = response_time if response_time is not None else meta.get("response_time")
+    given = {}
+    for o in objs:
+        info = vg.vars[o]
+        v = rt if isinstance(rt, (int, float)) else (rt or {}).get(info.element)
+        if isinstance(v, (int, float)) and v > 0:
+            given[o] = float(v)
+    times = objective_times(vg, paths, given, float(separation))
     return Derivation(graph, vg, objs, names, tuple(tunings), tuple(paths), None, ctls, lims, st,
-                      strategy is None, supplies, measure, comp, comp_all, held,
-                      response_time if response_time is not None else meta.get("response_time"), float(separation))
+                      strategy is None, supplies, measure, comp, comp_all, held, rt, float(separation),
+                      times, avoided)
+
+
+def resolve_avoid(graph, vg, given) -> frozenset[str]:
+    """Canonical variables kept off the tuning paths (``avoid=["bat.T"]``)."""
+    if isinstance(given, str):
+        given = [given]
+    return frozenset(canonical(graph, vg, q, "avoid") for q in given)
 
 
 def canonical(graph: Graph, vg, name, what: str) -> str:

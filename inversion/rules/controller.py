@@ -26,6 +26,7 @@ from ..controllers import PI
 from ..derivation import DEFAULT_RESPONSE, INF
 from ..errors import InversionError, LoopSeparationWarning
 from ..warn import warn
+from .ranges import bounds, clip, declare_limited, finite_guard, limit_note, offer_range, take_range
 from .reading import sensor, wire
 from .relations import call_expr, initial_value, rel_args, var_local
 from .solve import solver_source
@@ -77,14 +78,16 @@ def controller(d, asm, x, preds, el) -> None:
         raise InversionError(f"accumulation '{el.name}': storage coefficient {el.coefficient} = {c} must be > 0")
     outer = asm.loop_time.get(x)
     given = d.response_for(el.name, outer is None)
-    target = None
+    target, note = None, None
     if not ctl.tuned:
         if given is not None:
-            target = given
+            target, note = given, "settling time as given"
         elif outer is not None:
             target = outer[0] / d.separation
+            note = f"×{d.separation:g} faster than the loop around it ('{outer[1]}', {outer[0]:.3g} s)"
         else:
-            target = DEFAULT_RESPONSE
+            target, why = d.objective_times.get(x, (DEFAULT_RESPONSE, f"the default {DEFAULT_RESPONSE:g} s"))
+            note = f"objective loop, {target:.3g} s: {why}"
         ctl = ctl.tune(c, target)
         ctl.validate(el.name)
     ts = ctl.settling_time(c)
@@ -125,10 +128,12 @@ def controller(d, asm, x, preds, el) -> None:
     params["lo"] = (lo, "lower limit of the output [unit of the output]")
     params["hi"] = (hi, "upper limit of the output")
     spec.params.update(params)
+    q_unit = law_unit(el, info.unit)
     for s, v0 in states.items():
-        spec.states[s] = Var("-", f"state '{s}' of the {ctl.law} law", float(v0))
+        spec.states[s] = Var(state_unit(s, q_unit, info.unit), f"state '{s}' of the {ctl.law} law", float(v0))
     out_local = f"{var_local(a)}_ref"
     unit_a = vg.vars[a].unit if a in vg.vars else "-"
+    carried = take_range(asm, spec, a, unit_a)
     method, solve = solver_source(el, rel, args, la, exprs, "target", owner, spec, unit_a, out_local)
     # the law, the inverse and the anti-windup as variables of the block, each computed
     # once in the loop's causal order (one function computing all of them, called by
@@ -136,13 +141,13 @@ def controller(d, asm, x, preds, el) -> None:
     base = spec.arg_list()
     head = ["e = ref - meas", f"rate = {rate_expr}"]
     raw = f"{var_local(a)}_raw"
-    spec.internals["q"] = Var("-", f"output of the {ctl.law} law: c times the rate wanted of '{x}'")
+    spec.internals["q"] = Var(q_unit, f"output of the {ctl.law} law: c times the rate wanted of '{x}'")
     spec.internals[raw] = Var(unit_a, f"inverse of {el.name}.{rel} for '{a}', before the limits")
     spec.internals[out_local] = Var(unit_a, f"reference of '{a}'")
-    spec.internals["q_sat"] = Var("-", "law output the limited reference achieves (anti-windup)")
+    spec.internals["q_sat"] = Var(q_unit, "law output the limited reference achieves (anti-windup)")
     spec.add("q", base, "\n    ".join(head + ctl.q_source() + ["return q"]))
     spec.add(raw, base + ["q"], "\n    ".join(["target = q / p.c"] + solve + ["return a"]))
-    spec.add(out_local, [raw], f"return _clip({raw}, p.lo, p.hi)")
+    spec.add(out_local, [raw] + (["rng0", "rng1"] if carried else []), f"return {clip(raw, carried, 'p.lo', 'p.hi')}")
     spec.add("q_sat", base + ["q", raw, out_local], "\n    ".join([
         f"if {out_local} != {raw}:",
         f"    return p.c * _f(PP, {call_expr(args, {**exprs, la: out_local})})",
@@ -151,6 +156,22 @@ def controller(d, asm, x, preds, el) -> None:
     if "rf" in states:
         derivs["rf"] = "rate"
     spec.env.update({"_f": jit(fn), "PP": el.params.as_tuple()})
+    # the state's range at equilibrium with a at the ends of its range: f(a_lo|hi, w, x) = 0,
+    # one secant step on x from the measurement (exact for an affine relation)
+    a0, a1 = bounds(carried, "p.lo", "p.hi")
+    reads = [n for n in base if n not in ("ref", "rate", "rate_in")]
+    unbounded = ["-math.inf", "math.inf"]
+    offer_range(asm, spec, x, info.unit, reads, tuple(
+        finite_guard(a0, a1, end) + [
+            f"g0 = _f(PP, {call_expr(args, {**exprs, la: f'A{end}'})})",
+            "h = 1e-6 * (1.0 + abs(meas))",
+            f"g1 = _f(PP, {call_expr(args, {**exprs, la: f'A{end}', **_state_arg(args, x, 'meas + h')})})",
+            "s = (g1 - g0) / h",
+            # no stable equilibrium (undamped or unstable): the state can go anywhere
+            "if not s < 0.0:",
+            f"    return {unbounded[end]}",
+            "return meas - g0 / s"]
+        for end in (0, 1)))
     for s, expr in derivs.items():
         spec.add(f"d_{s}", base + ["q", "q_sat"], "\n    ".join(head + ["return " + expr]))
     law_doc = f"{ctl.law} controller inverting {el.name}.{rel} for '{a}' (state '{x}')"
@@ -164,8 +185,50 @@ def controller(d, asm, x, preds, el) -> None:
     b = Block(name, CONTROLLER, el.name, rel, [a], asm.references[x], list(spec.measured), list(spec.held),
               list(spec.dropped), ctl.law, gains, ts, target, outer[1] if outer else None, sep, method, blk)
     b.rate = rate_how
+    b.limits = {a: limit_note(d, asm, a, carried)}
+    declare_limited(blk, out_local, raw, (ts, name))
+    b.anti_windup = anti_windup_note(ctl, params)
+    b.tuning_note = note
     asm.register(b, spec, {a: f"{name}.{out_local}"}, x)
     asm.enclose(a, (ts, name))
+
+
+def _state_arg(args, x, expr) -> dict[str, str]:
+    """``{local: expr}`` for the arguments of the relation that are the state ``x``."""
+    return {local: expr for local, q in args if q == x}
+
+
+def law_unit(el, x_unit: str) -> str:
+    """Unit of the law's output :math:`q = c\\,\\dot x^*`: the storage coefficient's times ``x``'s per second.
+
+    The coefficient's unit is read from its parameter's description (``"inductance L [H]"``);
+    ``"-"`` when the element declares none.
+    """
+    if not el.coefficient:
+        return f"{x_unit}/s"
+    field = type(el.params).model_fields.get(el.coefficient)
+    desc = (field.description or "") if field is not None else ""
+    if "[" not in desc or "]" not in desc:
+        return "-"
+    c_unit = desc[desc.rindex("[") + 1:desc.rindex("]")].strip()
+    return f"{c_unit}·{x_unit}/s"
+
+
+def state_unit(state: str, q_unit: str, x_unit: str) -> str:
+    """Unit of a law's state: ``I`` is a part of the law's output, ``E`` the integrated error, a filter ``x``'s."""
+    if state == "I":
+        return q_unit
+    if state == "E":
+        return f"{x_unit}·s"
+    return x_unit
+
+
+def anti_windup_note(ctl, params) -> str | None:
+    """How the law's integral is kept from winding up, for `inversion.control.Control.describe`."""
+    if not ctl.state_names() or "tt" not in params or not any(s in ("I", "E") for s in ctl.state_names()):
+        return None
+    return (f"back-calculation through the limited output, T_t = {params['tt'][0]:.4g} s "
+            "(the integral tracks what the saturated reference achieves)")
 
 
 def _reference_rate(d, asm, spec, x, ts, states):
@@ -194,4 +257,4 @@ def _reference_rate(d, asm, spec, x, ts, states):
     return rate_expr, how
 
 
-__all__ = ["FILTER_RATIO", "controller", "is_accumulation"]
+__all__ = ["FILTER_RATIO", "anti_windup_note", "controller", "is_accumulation", "law_unit", "state_unit"]

@@ -30,6 +30,7 @@ from ..assembly import BlockSpec
 from ..control import DISTRIBUTION, WEIGHTING, Block
 from ..errors import CriterionError, InversionError
 from ..strategy import RATIO, REFERENCE, WEIGHT
+from .ranges import bounds, clip, limit_note, offer_range, take_range
 from .reading import wire
 from .relations import group_of
 
@@ -118,6 +119,7 @@ def distribution(d, asm, y, preds, el) -> None:
         return expr if coef[loc] == 1.0 else f"{a(loc)} * {expr}"
 
     rest = [scaled(loc, wire(d, asm, spec, f"w_{loc}", q, owner, compensation=True)) for loc, q in off]
+    carried = {loc: take_range(asm, spec, q, vg.vars[q].unit, f"_{loc}") for loc, q in on}
     refs, ratios, free, criteria = [], [], [], {}
     for loc, q in on:
         kr, kk = (REFERENCE, q), (RATIO, q)
@@ -161,26 +163,38 @@ def distribution(d, asm, y, preds, el) -> None:
         lo, hi = d.limit(q)
         spec.params[f"lo_{loc}"] = (lo, f"lower limit of the reference of '{q}'")
         spec.params[f"hi_{loc}"] = (hi, f"upper limit of the reference of '{q}'")
-        clip = f", p.lo_{loc}, p.hi_{loc})"
         per = "" if coef[loc] == 1.0 else f" / {a(loc)}"
+
+        def limited(expr, loc=loc):
+            return clip(expr, carried[loc], f"p.lo_{loc}", f"p.hi_{loc}", f"_{loc}")
         body = list(lines)
         if loc in refs:
-            body.append(f"return _clip(r_{loc}{clip}")
+            body.append(f"return {limited(f'r_{loc}')}")
         elif loc in ratios:
             body.append("ks = " + " + ".join(f"k_{r}" for r in ratios))
             # criteria vanishing together state no preference: equal split
             body.append("if abs(ks) <= 1e-12:")
-            body.append(f"    return _clip(rem / {float(len(ratios))}{per}{clip}")
-            body.append(f"return _clip(k_{loc} / ks * rem{per}{clip}")
+            body.append(f"    return {limited(f'rem / {float(len(ratios))}{per}')}")
+            body.append(f"return {limited(f'k_{loc} / ks * rem{per}')}")
         else:
-            body.append(f"return _clip(rem{per}{clip}")
+            body.append(f"return {limited(f'rem{per}')}")
         spec.add(out, None, "\n    ".join(body))
         outputs[q] = f"{name}.{out}"
+    # the range of y: the branches' ranges added, y ∈ Σ a_k [y_k,lo, y_k,hi] + Σ_off a_j y_j
+    ends = {loc: bounds(carried[loc], f"p.lo_{loc}", f"p.hi_{loc}", f"_{loc}") for loc, _ in on}
+    reads = [n for n in spec.arg_list() if n != "y_ref" and not n.startswith("r_") and not n.startswith("k_")]
+    sums = []
+    for end in (0, 1):
+        terms = [f"{scaled(loc, ends[loc][end if coef[loc] > 0 else 1 - end])}" for loc, _ in on] + rest
+        sums.append(["y = " + " + ".join(terms), "if y != y:", f"    return {'-' if end == 0 else ''}math.inf",
+                     "return y"])
+    offer_range(asm, spec, y, info.unit, reads, tuple(sums))
     what = "Σ k_D = 1" if all(c == 1.0 for c in coef.values()) else "y = Σ a_k y_k, Σ k_D = 1"
     blk = spec.build("inversion-distribution", el.name,
                      f"distribution of the reference of '{y}' between its branches ({what})")
     b = Block(name, DISTRIBUTION, el.name, rel, [q for _, q in on], asm.references[y], list(spec.measured),
               list(spec.held), list(spec.dropped), gains=criteria, element=blk)
+    b.limits = {q: limit_note(d, asm, q, carried[loc]) for loc, q in on}
     asm.register(b, spec, outputs, y)
 
 

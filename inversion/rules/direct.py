@@ -21,8 +21,9 @@ from ..assembly import BlockSpec
 from ..blocks import jit
 from ..control import DIRECT, Block
 from ..errors import InversionError
+from .ranges import bounds, clip, declare_limited, finite_guard, limit_note, offer_range, take_range
 from .reading import wire
-from .relations import inverse_args, rel_args, var_local
+from .relations import call_expr, inverse_args, rel_args, var_local
 from .solve import solver_source
 
 #: Element kinds whose relations a direct inversion may solve.
@@ -85,6 +86,9 @@ def direct(d, asm, y, preds, el) -> None:
     inv = el.inverse(rel, la)
     out_local = f"{var_local(a)}_ref"
     unit_a = vg.vars[a].unit if a in vg.vars else "-"
+    carried = take_range(asm, spec, a, unit_a)
+    raw = f"{var_local(a)}_raw"
+    spec.internals[raw] = Var(unit_a, f"inverse of {el.name}.{rel} for '{a}', before the limits")
     spec.internals[out_local] = Var(unit_a, f"reference of '{a}'")
     if inv is not None:
         method = "closed-form"
@@ -100,14 +104,23 @@ def direct(d, asm, y, preds, el) -> None:
             call.append(exprs[n])
         spec.env["_inv"] = jit(inv)
         spec.env["PP"] = el.params.as_tuple()
-        spec.add(out_local, None, f"return _clip(_inv(PP, y_ref{''.join(', ' + c for c in call)}), p.lo, p.hi)")
+        spec.add(raw, None, f"return _inv(PP, y_ref{''.join(', ' + c for c in call)})")
     else:
         method, solve = solver_source(el, rel, args, la, exprs, "y_ref", owner, spec, unit_a, out_local)
-        spec.env.update({"_f": jit(fn), "PP": el.params.as_tuple()})
-        spec.add(out_local, None, "\n    ".join(solve + ["return _clip(a, p.lo, p.hi)"]))
+        spec.add(raw, None, "\n    ".join(solve + ["return a"]))
+    spec.add(out_local, [raw] + (["rng0", "rng1"] if carried else []), f"return {clip(raw, carried, 'p.lo', 'p.hi')}")
+    spec.env.update({"_f": jit(fn), "PP": el.params.as_tuple()})
+    # the range of y reached with a at the ends of its own: y = f(a_lo|hi, w)
+    a0, a1 = bounds(carried, "p.lo", "p.hi")
+    reads = [n for n in spec.arg_list() if n != "y_ref"]
+    offer_range(asm, spec, y, info.unit, reads, tuple(
+        finite_guard(a0, a1, end) + [f"return _f(PP, {call_expr(args, {**exprs, la: f'A{end}'})})"]
+        for end in (0, 1)))
     blk = spec.build("inversion-direct", el.name, f"direct inversion of {el.name}.{rel} for '{a}'")
     b = Block(name, DIRECT, el.name, rel, [a], asm.references[y], list(spec.measured), list(spec.held),
               list(spec.dropped), method=method, element=blk)
+    b.limits = {a: limit_note(d, asm, a, carried)}
+    declare_limited(blk, out_local, raw, asm.loop_time.get(y))
     asm.register(b, spec, {a: f"{name}.{out_local}"}, y)
 
 
