@@ -1,4 +1,4 @@
-"""Ready-made EMR elements: sources and loads, storage, power electronics, machines,
+"""Ready-made EMR elements: sources and loads, storage (`Battery`, `Supercapacitor`), power electronics, machines,
 transmissions, engine, thermal.
 
 ``emr.library`` exports the element classes; the helpers and published machine data live
@@ -15,6 +15,7 @@ from .electrical import Capacitor, Chopper, CurrentSink, CurrentSource, Inductor
 from .engine import Engine
 from .machines import PMSM
 from .power_electronics import Inverter, ModulatedChopper
+from .storage import Battery, Supercapacitor
 from .thermal import Ambient, HeatSource, ThermalCapacity, ThermalConductance
 from .transmission import Differential, FrictionBrake, PlanetaryGear
 from .mechanical import (Chassis, DCMachine, ForceSource, Gearbox, RoadLoad, ShaftInertia, SpeedSink, SpeedSource,
@@ -25,4 +26,4 @@ __all__ = ["VoltageSource", "CurrentSource", "ResistiveLoad", "VoltageSink", "Cu
            "RoadLoad", "TorqueLoad", "ForceSource", "TorqueSource", "SpeedSource", "SpeedSink",
            "ModulatedChopper", "Inverter", "PMSM", "Differential", "PlanetaryGear", "FrictionBrake",
            "Engine", "ThermalCapacity", "ThermalConductance",
-           "HeatSource", "Ambient", "DCSplit", "ShaftCoupling", "SplitCoupling"]
+           "HeatSource", "Ambient", "DCSplit", "ShaftCoupling", "SplitCoupling", "Battery", "Supercapacitor"]

@@ -278,3 +278,27 @@ def test_several_wheels_on_one_chassis_are_stacked(wheels, parse, groups, centre
             ends.append(tuple(float(v) for v in arrow.find(f"{SVG}polygon").get("points").split()[0].split(",")))
     assert len(ends) == 2 and ends[0][1] < ends[1][1]  # two ports of the coupling, one above the other
     assert abs(ends[0][0] - ends[1][0]) < 0.11  # both on its left side
+
+
+def test_storages_are_sources_with_their_state(parse, groups):
+    # a battery or a supercapacitor at the end of a chain is an EMR source holding a state
+    # (shared/EMR.md): the green oval, as any source, its state listed in the model
+    from emr import Graph
+    from emr.library import Battery, Chopper, DCBus, Inductor, ResistiveLoad, Supercapacitor, Capacitor
+
+    g = Graph("storages")
+    g.chain(Battery("bat", capacity_ah=10.0, nominal_voltage=48.0, resistance=0.05), Inductor("L1", inductance=1e-3),
+            Chopper("c1"))
+    g.chain(Supercapacitor("sc", capacitance=50.0, initial_voltage=40.0, voltage_max=48.0),
+            Inductor("L2", inductance=1e-3), Chopper("c2"))
+    bus = DCBus("bus", n_inputs=2)
+    g.connect(g["c1"].port("out"), bus.port("in1"))
+    g.connect(g["c2"].port("out"), bus.port("in2"))
+    g.chain(bus, Capacitor("cb", capacitance=1e-3, initial_voltage=100.0), ResistiveLoad("load", resistance=10.0))
+    root = parse(diagrams.render_svg(g))
+    sources = {gr.get("data-element"): gr for gr in groups(root, "emr-source")}
+    assert set(sources) == {"bat", "sc", "load"}
+    for name in ("bat", "sc"):
+        (oval,) = [c for c in sources[name] if _tag(c) == "ellipse"]
+        assert (oval.get("fill"), oval.get("stroke")) == ("#66FF99", "#009900")
+    assert list(g["bat"].states) == ["soc"] and list(g["sc"].states) == ["u_C"]
