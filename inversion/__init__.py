@@ -9,12 +9,13 @@
 from .controllers import IP, P, PI, PID, BacksteppingSMC, Controller, SlidingMode
 from .control import Block, Control
 from .derive import control_from_json, derive_control
-from .errors import (CriterionError, GainError, HeldTuningInputWarning, InversionError, LoopSeparationWarning,
-                     NumericInversionWarning, UnreachableObjectiveError)
+from .errors import (CriterionError, GainError, HeldTuningInputWarning, InitialStateWarning, InversionError,
+                     LoopSeparationWarning, NumericInversionWarning, OffChainPathWarning, UnreachableObjectiveError)
 from .paths import TuningPath, find_path
 from .strategy import FixedRatio, RuleBasedStrategy, Strategy
 
 __all__ = ["derive_control", "control_from_json", "Control", "Block", "Controller", "P", "PI", "PID", "IP", "SlidingMode",
            "BacksteppingSMC", "FixedRatio", "RuleBasedStrategy", "Strategy", "TuningPath", "find_path",
            "InversionError", "UnreachableObjectiveError", "CriterionError", "GainError",
-           "NumericInversionWarning", "LoopSeparationWarning", "HeldTuningInputWarning"]
+           "NumericInversionWarning", "LoopSeparationWarning", "HeldTuningInputWarning", "InitialStateWarning",
+           "OffChainPathWarning"]

@@ -90,12 +90,12 @@ def settle_holds(closed, obj_source, start, initial):
 
     Without it a held value starts at 0 and the first sample divides by it.  The
     closed loop is evaluated at t = 0 (`emr.Simulation.evaluate`, plain Python), the held
-    values are set to what it computes, and again until they stop changing.
+    values are set to what it computes, and again until they stop changing.  Returns
+    every variable of the closed loop at t = 0 (a reference given only at run time taken
+    at its objective's initial value, the loop at rest).
     """
     held = [(el, z) for el in closed.elements.values() for z in el.discrete
             if el.kind.startswith("inversion-")]
-    if not held:
-        return
     # the sample times do not matter for one evaluation: a step that divides them all
     sim = closed.compile(dt=_common_step(closed), method="euler", engine="python", audit=False)
     vg = sim.vg
@@ -122,7 +122,10 @@ def settle_holds(closed, obj_source, start, initial):
         plant_q = next((t for t in start if vg.alias.get(t) == src_q or t == src_q), None)
         if plant_q is not None:
             values[f"{el.name}.{z}"] = start[plant_q]
+    now = None
     with np.errstate(all="ignore"):
+        if not held:
+            return sim.evaluate(0.0, inputs)
         for _ in range(50):
             now = sim.evaluate(0.0, inputs, initial=values)
             change = 0.0
@@ -139,21 +142,7 @@ def settle_holds(closed, obj_source, start, initial):
         if math.isfinite(val):
             old = el.discrete[z]
             el.discrete[z] = Var(old.unit, old.description, val, old.required)
-
-
-def start_values(closed) -> dict[str, float]:
-    """Every variable of the closed loop at t = 0 (holds started, run inputs of ``meta`` at 0)."""
-    sim = closed.compile(dt=_common_step(closed), method="euler", engine="python", audit=False)
-    inputs = {}
-    for q, given in closed.meta.get("inputs", {}).items():
-        if q in sim.inputs and given is not None and not callable(given):
-            try:
-                t, v = to_table(q, given, 0.0, 1.0, None)
-                inputs[q] = float(np.interp(0.0, t, v))
-            except EMRError:
-                pass
-    with np.errstate(all="ignore"):
-        return sim.evaluate(0.0, inputs)
+    return now
 
 
 def _common_step(graph) -> float:
@@ -169,4 +158,4 @@ def _common_step(graph) -> float:
     return float(step)
 
 
-__all__ = ["BlockSpec", "settle_holds", "start_values"]
+__all__ = ["BlockSpec", "settle_holds"]

@@ -59,7 +59,7 @@ import networkx as nx
 from emr import Graph
 from emr.errors import EMRError
 
-from .assembly import settle_holds, start_values
+from .assembly import settle_holds
 from .builder import Assembly
 from .control import CONTROLLER, DIRECT, Block, Control
 from .controllers import Controller
@@ -331,10 +331,10 @@ def close(d: Derivation, asm: Assembly) -> Control:
         lo, hi = d.limits.get(t, (-INF, INF))
         # a ratio starts at 1 (a divisor of the inverses): the fixed point at 0 is singular
         start[t] = min(max(1.0, lo), hi)
-    settle_holds(closed, asm.objective_sources, start, initial_value)
-    plan = ramp_plan(d, asm.blocks, start_values(closed))
+    at_start = settle_holds(closed, asm.objective_sources, start, initial_value)
+    plan = ramp_plan(d, asm.blocks, at_start)
     if plan:
-        apply_ramps(d, plan, asm.objective_sources, run_inputs)
+        apply_ramps(d, plan, asm.objective_sources, run_inputs, closed)
         closed.meta["inputs"].update(run_inputs)
         settle_holds(closed, asm.objective_sources, start, initial_value)
     objectives = {d.objective_names[q]: src for q, src in asm.objective_sources.items()}

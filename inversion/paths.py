@@ -111,8 +111,8 @@ def off_chain(vg, h: nx.DiGraph | None = None) -> dict[str, str]:
 
     Every variable computed by a source element (its imposed voltage, force or torque,
     its internal states and their derivatives, its internal variables) is off the
-    chain: a source ends a chain and a tuning path may start or end there, never cross
-    it.  ``h`` is the `augmented` graph when already built.
+    chain: a source ends a chain and a tuning path may start or end there (a source's
+    own input, an objective in a source), never cross it.  ``h`` is the `augmented` graph when already built.
     """
     h = augmented(vg) if h is None else h
     out: dict[str, str] = {}
@@ -125,6 +125,11 @@ def off_chain(vg, h: nx.DiGraph | None = None) -> dict[str, str]:
             what = "state" if info.role == "state" else "variable"
             out[n] = f"{what} of source '{el.name}' (its reaction, off the power chain)"
     return out
+
+
+def _owner(vg, node: str) -> str | None:
+    info = vg.vars.get(node.split(":", 1)[-1])
+    return info.element if info is not None else None
 
 
 def find_path(vg, tuning: str, objective: str, others: set[str] = frozenset(), h: nx.DiGraph | None = None,
@@ -169,8 +174,11 @@ def find_path(vg, tuning: str, objective: str, others: set[str] = frozenset(), h
     blocked = {n for o in stops if o != objective for n in (o, f"d:{o}")}
     blocked |= {n for q in avoid for n in (q, f"d:{q}")}
     keep -= blocked
-    ends = {tuning, objective}
-    off = {n: why for n, why in off_chain(vg, h).items() if n in keep and n not in ends}
+    # a path may start in a source (its input) or end at its state (the derivative node included)
+    ends = {tuning, objective, f"d:{objective}"}
+    # a source owning the tuning input (an engine's throttle) or the objective is an end of this chain
+    own = {_owner(vg, tuning), _owner(vg, objective)}
+    off = {n: why for n, why in off_chain(vg, h).items() if n in keep and n not in ends and _owner(vg, n) not in own}
     banned = {n for o in others if o in h for n in h.successors(o)} - {objective}
     refused: dict[str, int] = {}
     for tier, avoid_now in enumerate((banned | set(off), set(off), banned, set())):
@@ -313,8 +321,9 @@ def assign_paths(vg, objectives, tunings, tuning_map=None, *, from_meta=False, n
         for t in tunings:
             if not reach[t]:
                 listed = ", ".join(name(o) for o in objs)
+                kept = f" or through {', '.join(sorted(avoid))} (avoid=)" if avoid else ""
                 raise InversionError(f"tuning input '{t}' of graph '{graph}' acts on no objective "
-                                     f"({listed}) without passing through another objective")
+                                     f"({listed}) without passing through another objective{kept}")
         for t, o in _assignment(tunings, reach, objs).items():
             found[o].append(reach[t][o])
     for o, ps in found.items():

@@ -1,4 +1,4 @@
-"""The start of a closed loop: objectives far from their references ramp up to them.
+r"""The start of a closed loop: objectives far from their references ramp up to them.
 
 An accumulation that starts far from its reference (a bus capacitor at 0 V under a
 700 V reference, a vehicle at rest asked 15 m/s) is asked, at t = 0, a rate the chain
@@ -8,8 +8,16 @@ the closed loop is evaluated at t = 0; where an objective loop's output is alrea
 limited there, its reference is replaced by a ramp from the initial state to the
 reference, over the time the limited chain needs at the rate it reaches at t = 0
 (twice that, since the reachable rate changes along the way, and no shorter than the
-loop's settling time).  An `InitialStateWarning` says so, and how to start from a
-consistent state instead (the accumulation's initial state set to its reference).
+loop's settling time); the rate is the one the limited output achieves,
+:math:`q_{sat}/c`, from the range the chain below reaches (`inversion.rules.ranges`).
+
+A loop that another loop loads (`inversion.timing.loads`: a bus capacitor under the
+traction chopper) is not ramped: what it holds is drawn on from the start, and a boost
+converter onto a bus at 0 V cannot even charge it, :math:`u_h = m\cdot 0 = 0` whatever
+the ratio.  Such a loop, and one whose chain cannot move it towards its reference at
+all, starts from a consistent state: its accumulation's initial state is set to its
+reference in the closed loop's copy (the plant is unchanged), as a bus is precharged
+before its converters start.  An `InitialStateWarning` says which was done, and why.
 
 Only references known at derivation time (a number or a table) can be ramped; a
 reference given at run time is left as it is.
@@ -22,9 +30,12 @@ import numpy as np
 
 from .errors import InitialStateWarning
 from .rules.reference import reference_rate
+from .timing import loads
 from .rules.relations import initial_value, is_number
 from .warn import warn
 
+#: An objective is far from its reference when they differ by more than this fraction of the larger.
+FAR = 0.02
 #: The ramp lasts this many times the time the chain needs at the rate it reaches at t = 0.
 RAMP_MARGIN = 2.0
 
@@ -35,6 +46,7 @@ def ramp_plan(d, blocks, values: dict[str, float]) -> dict[str, tuple[float, flo
     ``values`` are the closed loop's variables at t = 0 (`emr.Simulation.evaluate`).
     """
     out = {}
+    loaded = loads(d.variables, d.paths)
     for b in blocks:
         if b.kind != "controller" or b.outer is not None:
             continue
@@ -56,18 +68,41 @@ def ramp_plan(d, blocks, values: dict[str, float]) -> dict[str, tuple[float, flo
         x0 = initial_value(d.graph, x)
         r0 = float(ref) if is_number(ref) else float(np.interp(0.0, ref[0], ref[1]))
         c = float(el.params.c)
-        q_sat = values.get(f"{el.name}.q_sat", 0.0)
-        rate = q_sat / c if c > 0 else 0.0
+        rate = values.get(f"{el.name}.q_sat", 0.0) / c if c > 0 else 0.0
         delta = r0 - x0
-        if rate * delta > 0 and math.isfinite(rate):
+        if not abs(delta) > FAR * max(abs(r0), abs(x0)):
+            # limited at the start for another reason (a disturbance the chain cannot meet): not far
+            continue
+        unit = d.variables.vars[x].unit
+        loaders = loaded.get(x)
+        if loaders:
+            t_ramp = None
+            why = (f"it holds what the loop of '{next(iter(loaders))}' draws on (through "
+                   f"'{next(iter(loaders.values()))}'), as a bus is precharged before its load starts")
+        elif rate * delta > 0 and math.isfinite(rate):
             t_ramp = max(settling, RAMP_MARGIN * abs(delta / rate))
-            why = (f"the chain below reaches {abs(rate):.4g} {d.variables.vars[x].unit}/s at t = 0 "
-                   f"(output '{out_local}' limited to {y:.4g})")
+            why = (f"with its output limited ('{out_local}' at {y:.4g}) the chain below moves it at {abs(rate):.4g} "
+                   f"{unit}/s at most at t = 0")
         else:
-            t_ramp = 10.0 * settling
-            why = f"the chain below cannot move it towards its reference at t = 0 ('{out_local}' limited to {y:.4g})"
+            t_ramp = None
+            why = (f"with its output limited ('{out_local}' at {y:.4g}) the chain below cannot move it towards its "
+                   "reference at t = 0")
         out[x] = (x0, r0, t_ramp, why)
     return out
+
+
+def consistent_element(el, local: str, value: float):
+    """A copy of accumulation ``el`` starting with state ``local`` at ``value``, or None when no parameter sets it."""
+    for field in type(el.params).model_fields:
+        if not field.startswith("initial"):
+            continue
+        try:
+            new = el.with_params(**{field: value})
+        except Exception:  # noqa: BLE001 - a field that does not take the value is not the one
+            continue
+        if abs(float(new.initial_state().get(local, math.nan)) - value) <= 1e-12 * (1.0 + abs(value)):
+            return new
+    return None
 
 
 def ramp_reference(ref, x0: float, t_ramp: float):
@@ -80,21 +115,30 @@ def ramp_reference(ref, x0: float, t_ramp: float):
     return (np.concatenate(([0.0, t_ramp], t[keep])), np.concatenate(([x0, at], v[keep])))
 
 
-def apply_ramps(d, plan, sources: dict[str, str], run_inputs: dict) -> None:
-    """Replace each planned objective's reference input (and its rate) by the ramp; warn for each."""
+def apply_ramps(d, plan, sources: dict[str, str], run_inputs: dict, closed) -> None:
+    """Ramp each planned objective's reference (and its rate), or start it consistent; warn for each."""
     for x, (x0, r0, t_ramp, why) in plan.items():
         src = sources[x]
+        info = d.variables.vars[x]
+        el, unit = info.element, info.unit
+        head = f"objective '{d.objective_names[x]}' starts at {x0:.4g} {unit}, {abs(r0 - x0):.4g} {unit} from its reference"
+        if t_ramp is None:
+            new = consistent_element(closed.elements[el], info.local, r0)
+            if new is None:
+                warn(f"{head}: {why}, and no parameter of '{el}' sets its initial state: give it a consistent "
+                     "initial state", InitialStateWarning)
+                continue
+            closed.replace(el, new)
+            warn(f"{head}: {why}; the closed loop starts from a consistent state instead, '{x}' = {r0:.4g} {unit} "
+                 f"at t = 0 (the plant is unchanged: give '{el}' that initial state to start it so yourself)",
+                 InitialStateWarning)
+            continue
         table = ramp_reference(d.objectives[x], x0, t_ramp)
         run_inputs[src] = table
         rate, _ = reference_rate(table)
         if f"{src}_rate" in run_inputs or is_number(d.objectives[x]):
-            # the ramp's slope, then the rate of the reference as before
-            tr, vr = rate
-            run_inputs[f"{src}_rate"] = (tr, vr)
-        el = d.variables.vars[x].element
-        unit = d.variables.vars[x].unit
-        warn(f"objective '{d.objective_names[x]}' starts at {x0:.4g} {unit}, {abs(r0 - x0):.4g} {unit} from its "
-             f"reference: {why}; the reference ramps from {x0:.4g} to {r0:.4g} {unit} over {t_ramp:.3g} s. "
+            run_inputs[f"{src}_rate"] = rate
+        warn(f"{head}: {why}; its reference ramps from {x0:.4g} to {r0:.4g} {unit} over {t_ramp:.3g} s. "
              f"To start from a consistent state instead, give '{el}' its reference as initial state",
              InitialStateWarning)
 
@@ -103,4 +147,4 @@ def _is_table(ref) -> bool:
     return isinstance(ref, (tuple, list)) and len(ref) == 2 and np.ndim(ref[0]) == 1
 
 
-__all__ = ["RAMP_MARGIN", "apply_ramps", "ramp_plan", "ramp_reference"]
+__all__ = ["FAR", "RAMP_MARGIN", "apply_ramps", "consistent_element", "ramp_plan", "ramp_reference"]

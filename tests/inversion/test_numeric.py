@@ -56,7 +56,7 @@ def test_newton_inverse_composed_with_the_model_is_the_identity(u_h, u_bus):
     with pytest.warns(NumericInversionWarning):
         control = derive()
     blk = control.block("inv_chop_u_h").element
-    rel = blk.relations["m_ref"]
+    rel = blk.relations["m_raw"]   # the inverse before the limits (m_ref clips it)
     p = blk.params.as_tuple()
     m = rel(p, u_h, u_bus, 0.5)          # (p, y_ref, held u_bus, previous output)
     assert SoftChopper.u_h(None, m, u_bus) == pytest.approx(u_h, rel=1e-9)
@@ -69,8 +69,8 @@ def test_newton_inverse_saturates_an_unreachable_reference():
         control = derive()
     blk = control.block("inv_chop_u_h").element
     p = blk.params.as_tuple()
-    assert blk.relations["m_ref"](p, 500.0, 50.0, 0.5) == 1.0   # g(1) u_bus = 60 V < 500 V: held at the limit
-    assert blk.relations["m_ref"](p, 20.0, 0.0, 0.5) == pytest.approx(0.5)  # singular (u_bus = 0): kept
+    assert blk.relations["m_raw"](p, 500.0, 50.0, 0.5) == 1.0   # g(1) u_bus = 60 V < 500 V: held at the limit
+    assert blk.relations["m_raw"](p, 20.0, 0.0, 0.5) == pytest.approx(0.5)  # singular (u_bus = 0): kept
 
 
 @pytest.mark.slow

@@ -52,8 +52,11 @@ def test_direct_inversion_of_a_conversion_uses_its_declared_inverse():
     assert asm.elements == [b.element] and "inv_wheel_F" in asm.names
     assert (b.element.params.lo, b.element.params.hi) == (-200.0, 200.0)
     # F = T / r on a 0.3 m wheel: 300 N wants 90 N·m, clipped at the limit for 3 kN
-    assert call(b.element, "T_out_ref", y_ref=300.0, w_v=5.0) == pytest.approx(90.0, rel=1e-12)
-    assert call(b.element, "T_out_ref", y_ref=3000.0, w_v=5.0) == 200.0
+    assert call(b.element, "T_out_raw", y_ref=300.0, w_v=5.0) == pytest.approx(90.0, rel=1e-12)
+    assert call(b.element, "T_out_ref", T_out_raw=90.0) == 90.0
+    assert call(b.element, "T_out_ref", T_out_raw=call(b.element, "T_out_raw", y_ref=3000.0, w_v=5.0)) == 200.0
+    # the range of the force the limits of the torque leave (inversion.rules.ranges), had it been asked for
+    assert "wheel.F" not in asm.ranges
 
 
 def test_direct_inversion_encloses_its_output_in_the_loop_around_it():

@@ -199,14 +199,17 @@ def test_distribution_shares_add_up_to_the_total_reference():
     control = derive_control(ev_two_source(), strategy=FixedRatio({"chop_fc.i_O": 0.7, "chop_bat.i_O": 0.3}))
     blk = control.block("dist_bus").element
     p = blk.params.as_tuple()
-    assert list(blk.internals) == ["chop_fc_i_O_ref", "chop_bat_i_O_ref"]
+    # the two shares, and the range of the bus current the branches reach (inversion.rules.ranges)
+    assert list(blk.internals) == ["chop_fc_i_O_ref", "chop_bat_i_O_ref", "i_reach0", "i_reach1"]
+    shares = ["chop_fc_i_O_ref", "chop_bat_i_O_ref"]
     order = blk.relation_args("chop_fc_i_O_ref")
 
     @settings(max_examples=100, deadline=None)
     @given(y=st.floats(-500.0, 500.0), k1=st.floats(0.0, 5.0), k2=st.floats(0.0, 5.0))
     def check(y, k1, k2):
-        vals = {"y_ref": y, "k_i1": k1, "k_i2": k2}
-        fc, bat = (blk.relations[o](p, *[vals[a] for a in order]) for o in blk.internals)
+        # branches able to take any share: the ranges do not bind
+        vals = {"y_ref": y, "k_i1": k1, "k_i2": k2, "rng0_i1": -1e9, "rng1_i1": 1e9, "rng0_i2": -1e9, "rng1_i2": 1e9}
+        fc, bat = (blk.relations[o](p, *[vals[a] for a in order]) for o in shares)
         assert fc + bat == pytest.approx(y, rel=1e-12, abs=1e-9)
         if k1 + k2 > 1e-12:
             assert fc == pytest.approx(k1 / (k1 + k2) * y, rel=1e-12, abs=1e-9)
