@@ -61,13 +61,14 @@ from emr.errors import EMRError
 
 from .assembly import settle_holds
 from .builder import Assembly
-from .control import CONTROLLER, DIRECT, Block, Control
+from .control import CONTROLLER, DIRECT, DISTRIBUTION, Block, Control
 from .controllers import Controller
 from .derivation import DEFAULT_RESPONSE, INF, SEPARATION, Derivation
 from .errors import CriterionError, HeldTuningInputWarning, InversionError
 from .resolve import canonical, resolve
 from .rules import RULES, reference_block, rule_for, weighting
 from .rules.relations import initial_value
+from .strategy import describe_branches
 from .warn import warn
 
 
@@ -272,8 +273,11 @@ def attached_strategy(d: Derivation, asm: Assembly):
     unused = [k for k in d.supplies if k not in asm.used_supplies]
     if unused:
         what = ", ".join(f"{k[0]}:{':'.join(k[1:])}" for k in unused)
+        # the branches the derivation distributes are the names that would have been read
+        dist = {f"{b.inverts}.{b.relation}": b.reference_of for b in asm.blocks if b.kind == DISTRIBUTION}
         raise CriterionError(f"strategy '{d.strategy.name}' supplies {what}, which no inversion of graph "
-                             f"'{d.name}' needs (check the branch or objective names)")
+                             f"'{d.name}' needs (check the branch or objective names; branches distributed: "
+                             f"{describe_branches(d.variables, dist)}; objectives: {', '.join(d.objectives)})")
     return d.strategy
 
 

@@ -25,7 +25,7 @@ from .controllers import Controller
 from .derivation import SEPARATION, Derivation
 from .errors import InversionError
 from .paths import assign_paths
-from .strategy import RATIO, REFERENCE, WEIGHT, resolve_strategy
+from .strategy import RATIO, REFERENCE, WEIGHT, coupling_branches, describe_branches, resolve_strategy
 
 
 def resolve(graph: Graph, objectives=None, tuning=None, *, controllers=None, strategy=None, measured=None,
@@ -53,7 +53,7 @@ def resolve(graph: Graph, objectives=None, tuning=None, *, controllers=None, str
     ctls = resolve_controllers(graph, vg, controllers if controllers is not None else meta.get("controllers", {}))
     lims = resolve_limits(graph, vg, limits if limits is not None else meta.get("limits", {}))
     st = resolve_strategy(strategy if strategy is not None else meta.get("strategy"), graph)
-    supplies = resolve_supplies(graph, vg, st)
+    supplies = resolve_supplies(graph, vg, st, names.values())
     measure, comp, comp_all = resolve_structure(graph, vg, measured, compensate)
     held = algebraic_descendants(vg, tunings)
     # a branch the strategy distributes to is on the chain of the input reaching it
@@ -189,8 +189,27 @@ def resolve_limits(graph, vg, given) -> dict[str, tuple[float, float]]:
     return out
 
 
-def resolve_supplies(graph, vg, st) -> dict[tuple, str]:
-    """``{(mode, canonical variable[, from]): qualified strategy output}`` of strategy ``st``."""
+def resolve_supplies(graph, vg, st, objectives=()) -> dict[tuple, str]:
+    """``{(mode, canonical variable[, from]): qualified strategy output}`` of strategy ``st``.
+
+    Parameters
+    ----------
+    graph : Graph
+        The plant.
+    vg : VariableGraph
+        Its variables.
+    st : Strategy or None
+        The strategy block (`resolve_strategy` applied).
+    objectives : iterable of str
+        The objectives of the derivation: a ``reference:`` supply may name one.
+
+    Raises
+    ------
+    InversionError
+        A ratio or reference whose target is no variable of the graph (the message lists
+        the coupling branches, and the objectives a reference may name), a weight naming
+        no variable, a criterion supplied twice.
+    """
     supplies: dict[tuple, str] = {}
     if st is None:
         return supplies
@@ -200,7 +219,14 @@ def resolve_supplies(graph, vg, st) -> dict[tuple, str]:
             key = (WEIGHT, canonical(graph, vg, a, f"strategy '{st.name}' weight"),
                    canonical(graph, vg, b, f"strategy '{st.name}' weight source"))
         else:
-            key = (mode, canonical(graph, vg, var, f"variable supplied by strategy '{st.name}' output '{local}'"))
+            if var not in vg.alias:
+                # the branch names are the fix: say which exist (a typo is then visible)
+                objs = f"; objectives: {', '.join(objectives)}" if mode == REFERENCE and objectives else ""
+                raise InversionError(
+                    f"strategy '{st.name}' output '{local}' supplies '{mode}:{var}': '{var}' is no variable of "
+                    f"graph '{graph.name}' (branches of its couplings: {describe_branches(vg, coupling_branches(vg))}"
+                    f"{objs})")
+            key = (mode, vg.alias[var])
         if key in supplies:
             raise InversionError(f"strategy '{st.name}' supplies {mode} of '{var}' twice")
         supplies[key] = f"{st.name}.{local}"

@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass
 
 from emr import ControlBlock, Var, register
+from emr.elements import COUPLING_MONO, COUPLING_MULTI
 from emr.errors import DefinitionError
 
 from .blocks import define, make_block
@@ -160,9 +161,23 @@ class FixedRatio:
 
 
 def resolve_strategy(strategy, graph) -> Strategy | None:
-    """The strategy block from a block, a factory with ``build(graph)`` or a callable."""
+    """The strategy block from a block, a factory with ``build(graph)`` or a callable.
+
+    Raises
+    ------
+    InversionError
+        A class given where an instance is wanted (``strategy=MyStrategy``), an object
+        that is neither a strategy block nor a factory of one, or a block whose name an
+        element of the graph already has.
+    """
     if strategy is None:
         return None
+    if isinstance(strategy, type):
+        # a class is callable: called with the graph, it would take the graph for its name
+        cname = strategy.__name__
+        example = (f"{cname}({{branch: k_D, ...}})" if issubclass(strategy, FixedRatio)
+                   else f"{cname}('ems')" if issubclass(strategy, ControlBlock) else f"{cname}(...)")
+        raise InversionError(f"strategy={cname} is a class: pass an instance: {example}")
     st = strategy
     if not isinstance(st, ControlBlock):
         if hasattr(st, "build"):
@@ -177,4 +192,80 @@ def resolve_strategy(strategy, graph) -> Strategy | None:
     return st
 
 
-__all__ = ["Strategy", "RuleBasedStrategy", "FixedRatio", "resolve_strategy", "RATIO", "REFERENCE", "WEIGHT"]
+def coupling_branches(vg) -> dict[str, list[str]]:
+    """The branches a strategy can give criteria to: ``{coupling output: [branch variables]}``.
+
+    A coupling's relation that reads two variables or more (a bus current, the sum of
+    its input currents) is a candidate for distribution; its arguments are its branches.
+    Which ones a derivation distributes depends on its tuning paths: these are the
+    branches that exist, for the message of a supply naming none of them.
+
+    Parameters
+    ----------
+    vg : VariableGraph
+        The graph's variables (``graph.variables()``).
+
+    Examples
+    --------
+    >>> from inversion.examples import ev_two_source
+    >>> coupling_branches(ev_two_source().variables())
+    {'bus.i': ['chop_fc.i_O', 'chop_bat.i_O']}
+    """
+    out: dict[str, list[str]] = {}
+    for q, info in vg.vars.items():
+        el = vg.graph.elements.get(info.element)
+        coupling = el is not None and el.kind in (COUPLING_MONO, COUPLING_MULTI)
+        if coupling and info.relation and len(info.args or ()) >= 2:
+            out[q] = list(info.args)
+    return out
+
+
+def describe_branches(vg, branches: dict[str, list[str]]) -> str:
+    """``"bus.i of chop_fc.i_O (bus.i1), chop_bat.i_O (bus.i2)"`` for each coupling output, or ``"none"``."""
+    return "; ".join(f"{y} of {named_branches(vg, bs)}" for y, bs in branches.items()) or "none"
+
+
+def named_branches(vg, branches) -> str:
+    """The branch variables with their other names: ``"chop_fc.i_O (bus.i1), chop_bat.i_O (bus.i2)"``."""
+    aliases: dict[str, list[str]] = {}
+    for alias, q in vg.alias.items():
+        if alias != q:
+            aliases.setdefault(q, []).append(alias)
+    return ", ".join(f"{q} ({', '.join(sorted(aliases[q]))})" if aliases.get(q) else q for q in branches)
+
+
+def unmatched_supplies(supplies, known) -> list[str]:
+    """The ratio and reference supplies (``"ratio:<variable>"``) whose variable is not in ``known``."""
+    return [f"{k[0]}:{k[1]}" for k in supplies if k[0] in (RATIO, REFERENCE) and k[1] not in known]
+
+
+def stray_note(d, y: str, branches) -> str:
+    """What a coupling's criterion error adds when the strategy supplies targets off its branches.
+
+    Parameters
+    ----------
+    d : Derivation
+        Its strategy and supplies.
+    y : str
+        The coupling's output whose reference is distributed (``"bus.i"``).
+    branches : list of str
+        The branches on a tuning path (canonical).
+
+    Returns
+    -------
+    str
+        ``"; strategy 'ems' supplies reference:L_bat.i, which is no branch of 'bus.i'
+        (its branches: chop_fc.i_O (bus.i1), ...)"``, or ``""`` when every supply
+        names one of them (or there is no strategy).
+    """
+    if d.strategy is None:
+        return ""
+    stray = unmatched_supplies(d.supplies, set(branches) | set(d.objectives))
+    if not stray:
+        return ""
+    return (f"; strategy '{d.strategy.name}' supplies {', '.join(stray)}, which is no branch of '{y}' "
+            f"(its branches: {named_branches(d.variables, branches)})")
+
+
+__all__ = ["Strategy", "RuleBasedStrategy", "FixedRatio", "coupling_branches", "describe_branches", "named_branches", "resolve_strategy",
+           "stray_note", "unmatched_supplies", "RATIO", "REFERENCE", "WEIGHT"]

@@ -29,7 +29,7 @@ from emr.elements import COUPLING_MONO, COUPLING_MULTI
 from ..assembly import BlockSpec
 from ..control import DISTRIBUTION, WEIGHTING, Block
 from ..errors import CriterionError, InversionError
-from ..strategy import RATIO, REFERENCE, WEIGHT
+from ..strategy import RATIO, REFERENCE, WEIGHT, stray_note
 from .reading import wire
 from .relations import group_of
 
@@ -142,12 +142,12 @@ def distribution(d, asm, y, preds, el) -> None:
         raise CriterionError(
             f"coupling '{el.name}' distributes the reference of '{y}' between {', '.join(q for _, q in on)}: "
             "no strategy supplies their criteria (give strategy=FixedRatio({branch: k_D, ...}) or a "
-            "RuleBasedStrategy supplying 'ratio:<branch>' / 'reference:<branch>')")
+            "RuleBasedStrategy supplying 'ratio:<branch>' / 'reference:<branch>')" + stray_note(d, y, preds))
     if len(free) > 1 or (free and ratios):
         raise CriterionError(
             f"coupling '{el.name}': no criterion for branch(es) {', '.join(q for _, q in free)} of '{y}' "
             f"(the strategy supplies {', '.join(sorted(criteria)) or 'nothing'}); give each branch a ratio, "
-            "or leave exactly one branch free beside absolute references")
+            "or leave exactly one branch free beside absolute references" + stray_note(d, y, preds))
     if not free and not ratios:
         raise CriterionError(f"coupling '{el.name}': the strategy fixes every branch of '{y}' by an absolute "
                              "reference; leave one branch to a ratio or free so that the sum is met")
