@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from pydantic import Field, create_model
+
 from emr import ControlBlock, Var, register
 from emr.elements import COUPLING_MONO, COUPLING_MULTI
 from emr.errors import DefinitionError
@@ -89,11 +91,29 @@ def _strategy_problems(cname, inputs, internals, discrete, measures, supplies) -
     return problems
 
 
+#: Name of the sample-time parameter every rule-based strategy has: its rules read ``p.dt``.
+SAMPLE_TIME = "dt"
+#: The parameter models made here with the sample-time field (a subclass inherits one).
+_TIMED: set[type] = set()
+
+
 class RuleBasedStrategy(Strategy, abstract=True):
     """Base class of rule-based energy management, sampled every ``sample_time``.
 
     Declare the measured inputs, the outputs as discrete states, one njit-compilable
-    ``next_<output>`` rule each, and what they measure and supply.
+    ``next_<output>`` rule each, and what they measure and supply.  The parameters are
+    a nested ``Params`` model, as for any element; to it the class adds ``dt``, the
+    block's sample time [s], so that a rule reads its own period as ``p.dt`` (a discrete
+    filter's :math:`\\alpha = \\Delta t / (\\tau + \\Delta t)`).  ``dt`` and
+    ``sample_time`` are one value: give either to the constructor, or change ``dt``
+    with `with_params` (a study sweeps ``ems.dt``).
+
+    Raises
+    ------
+    DefinitionError
+        The class declares a parameter ``dt`` of its own, or a rule reads ``p.dt``
+        while the sample time is 0 (the rules would then run every solver step with
+        ``p.dt = 0``).
 
     Examples
     --------
@@ -107,9 +127,50 @@ class RuleBasedStrategy(Strategy, abstract=True):
     ...     @staticmethod
     ...     def next_i_fc(p, i_dem):
     ...         return 0.5 * i_dem if i_dem > 0.0 else 0.0
-    >>> HalfHalf("ems").sample_time
-    0.01
+    >>> HalfHalf("ems").sample_time, HalfHalf("ems").params.dt, HalfHalf("ems", sample_time=0.1).params.dt
+    (0.01, 0.01, 0.1)
     """
+
+    def __init_subclass__(cls, abstract: bool = False, **kw):
+        super().__init_subclass__(abstract=abstract, **kw)
+        if abstract or any(m in _TIMED for m in cls.Params.__mro__):
+            return  # inherited from a strategy class (its Params subclassed or not)
+        if SAMPLE_TIME in cls.Params.model_fields:
+            raise DefinitionError(f"strategy class '{cls.__name__}': parameter '{SAMPLE_TIME}' is the sample "
+                                  "time every rule-based strategy has (set sample_time); name yours otherwise")
+        # the default is a placeholder: __init__ sets dt to the block's sample time
+        field = Field(0.0, ge=0.0, description="sample time of the rules [s] (the block's sample_time)")
+        cls.Params = create_model(f"{cls.__name__}Params", __base__=cls.Params, **{SAMPLE_TIME: (float, field)})
+        _TIMED.add(cls.Params)
+
+    def __init__(self, name: str, *, inverts: str | None = None, sample_time: float | None = None, **params):
+        dt = params.pop(SAMPLE_TIME, None)
+        if dt is not None and sample_time is not None and float(dt) != float(sample_time):
+            raise DefinitionError(f"strategy '{name}': sample_time={sample_time} and {SAMPLE_TIME}={dt} differ "
+                                  "(they are one value: give one)")
+        ts = sample_time if sample_time is not None else dt if dt is not None else type(self).sample_time
+        super().__init__(name, inverts=inverts, sample_time=ts, **params, **{SAMPLE_TIME: ts})
+        if self.sample_time == 0.0:
+            readers = sorted(r for r, fn in self.relations.items()
+                             if SAMPLE_TIME in getattr(getattr(fn, "__code__", None), "co_names", ()))
+            if readers:
+                raise DefinitionError(f"strategy '{name}': rule(s) {', '.join(readers)} read p.{SAMPLE_TIME}, "
+                                      "but the sample time is 0 (every solver step, of no fixed length): "
+                                      "give sample_time > 0")
+
+    def __setattr__(self, attr, value):
+        # a subclass may set its sample time after __init__ (from a parameter of its own):
+        # p.dt follows, so that the rules never read a stale period
+        super().__setattr__(attr, value)
+        if attr == "sample_time" and "params" in self.__dict__ and self.params.dt != value:
+            super().__setattr__("params", self.params.model_copy(update={SAMPLE_TIME: float(value)}))
+
+    def with_params(self, name: str | None = None, **changes) -> RuleBasedStrategy:
+        """A new block of the same class with some parameters changed; ``dt`` changes the sample time."""
+        values = self.params.model_dump()
+        values.update(changes)
+        ts = values.pop(SAMPLE_TIME)
+        return type(self)(name or self.name, inverts=self.inverts, sample_time=ts, **values)
 
 
 @register
@@ -268,4 +329,4 @@ def stray_note(d, y: str, branches) -> str:
 
 
 __all__ = ["Strategy", "RuleBasedStrategy", "FixedRatio", "coupling_branches", "describe_branches", "named_branches", "resolve_strategy",
-           "stray_note", "unmatched_supplies", "RATIO", "REFERENCE", "WEIGHT"]
+           "stray_note", "unmatched_supplies", "RATIO", "SAMPLE_TIME", "REFERENCE", "WEIGHT"]

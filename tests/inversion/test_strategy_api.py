@@ -1,5 +1,7 @@
 """The strategy API as a student meets it: what a wrong supply or a class is told, the sample time."""
+import numpy as np
 import pytest
+from pydantic import Field
 
 import emr
 from inversion import CriterionError, FixedRatio, InversionError, RuleBasedStrategy, derive_control
@@ -72,3 +74,54 @@ def test_a_class_given_for_an_instance_is_refused_as_such():
     g.meta["strategy"] = cls
     with pytest.raises(InversionError, match=r"strategy=Half is a class: pass an instance"):
         derive_control(g)
+
+
+class LowPass(RuleBasedStrategy):
+    """A first-order discrete low-pass filter of the demand: its gain is set by its own period."""
+
+    class Params(emr.Params):
+        tau: float = Field(0.5, gt=0, description="filter time constant [s]")
+
+    inputs = {"u": emr.Var("A", "demand")}
+    discrete = {"y": emr.Var("A", "filtered demand")}
+    measures = {"u": "ref:bus.i"}
+    supplies = {"y": "reference:chop_bat.i_O"}
+    sample_time = 0.01
+
+    @staticmethod
+    def next_y(p, u, y):
+        alpha = p.dt / (p.tau + p.dt)
+        return y + alpha * (u - y)
+
+
+def filtered(block, t_end, dt=1e-3):
+    g = emr.Graph("filter")
+    g.add(block)
+    res = g.compile(dt=dt, method="euler").run(t_end, inputs={"ems.u": 1.0}, log_every=1)
+    return res
+
+
+@pytest.mark.parametrize(("block", "ts"), [(LowPass("ems"), 0.01), (LowPass("ems", sample_time=0.02), 0.02),
+                                           (LowPass("ems").with_params(dt=0.025, tau=0.2), 0.025)])
+def test_a_rule_reads_its_sample_time(block, ts):
+    assert block.params.dt == block.sample_time == ts
+    res = filtered(block, 0.2)
+    alpha = ts / (block.params.tau + ts)
+    # samples at 0, ts, 2 ts, ...: just before the sample at n ts, n samples of a unit step
+    for n in range(1, round(0.2 / ts)):
+        k = np.argmin(np.abs(res.t - (n * ts - 1e-3)))
+        assert res["ems.y"][k] == pytest.approx(1.0 - (1.0 - alpha) ** n, rel=1e-12)
+    assert res.final("ems.y") == pytest.approx(1.0 - (1.0 - alpha) ** round(0.2 / ts), rel=1e-12)
+
+
+def test_the_sample_time_is_one_value():
+    with pytest.raises(emr.errors.DefinitionError, match=r"strategy 'ems': sample_time=0\.01 and dt=0\.02 differ"):
+        LowPass("ems", sample_time=0.01, dt=0.02)
+    assert LowPass("ems", dt=0.02).sample_time == 0.02
+    with pytest.raises(emr.errors.DefinitionError, match=r"strategy 'ems': rule\(s\) next_y read p\.dt, but the "
+                                                         r"sample time is 0 .*give sample_time > 0"):
+        LowPass("ems", sample_time=0.0)
+    with pytest.raises(emr.errors.DefinitionError, match=r"strategy class 'OwnDt': parameter 'dt' is the sample time"):
+        class OwnDt(LowPass):
+            class Params(emr.Params):
+                dt: float = Field(1.0, description="my own step [s]")
