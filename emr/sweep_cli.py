@@ -2,12 +2,17 @@
 
 ::
 
-    emr sweep MODEL --param KEY=V1,V2,... [--param ...] [--cycle FILE] [--metric NAME ...]
+    emr sweep MODEL --param KEY=V1,V2,... [--param ...] [--control] [--cycle FILE] [--metric NAME ...]
               [--limit METRIC=MAX ...] [--t-end T] [--workers N] [--scheduler ADDRESS] --out DIR
 
 Every ``--param`` is an axis of a grid (`emr.study.grid`: the cartesian product, the first
 axis slowest); a key is ``element.parameter``, ``initial:element.state`` or
-``input:element.input``.  ``--metric`` takes the names of `emr.metrics` (``final:VAR``,
+``input:element.input``.  ``--control`` derives the model's control from its meta
+(`inversion.derive_control`) and sweeps the closed loop: the strategy's and the derived
+blocks' parameters are then keys like any other (``ems.k_1`` a fixed ratio, ``ems.tau``
+a rule-based strategy's time constant, ``ems.dt`` its sample time, ``ctl_chassis.kp`` a
+controller's gain; ``emr params MODEL`` of the closed loop, or ``emr control MODEL``,
+lists them).  ``--metric`` takes the names of `emr.metrics` (``final:VAR``,
 ``swing:VAR``, ``rmse:A,B``, ``lost:ELEMENT``, ...) and those the model provides
 (``graph.meta["metrics"]``, every one of them when no ``--metric`` is given).
 ``--cycle FILE`` replaces the inputs: through the model's own reader
@@ -44,6 +49,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
                         help="an axis of the grid (element.parameter, initial:element.state, input:element.input); "
                              "repeatable")
+    parser.add_argument("--control", action="store_true",
+                        help="derive the control from the model's meta and sweep the closed loop (its strategy's "
+                             "and control blocks' parameters are keys: ems.tau, ctl_chassis.kp, ...)")
     parser.add_argument("--cycle", default=None, help="inputs from a file (the model's cycle, or a CSV t,input,...)")
     parser.add_argument("--metric", action="append", default=[], metavar="NAME",
                         help="a metric of each case (repeatable; default: the model's own)")
@@ -149,9 +157,13 @@ def run(args: argparse.Namespace) -> int:
         check_scheduler(args.scheduler)
     graph = load_model(args.model)
     inputs, t_end = None, args.t_end
+    if getattr(args, "control", False):
+        graph, inputs = closed_loop(graph)
+    else:
+        _no_control_keys(graph, axes)
     if args.cycle:
         got = read_inputs(graph, args.cycle)
-        inputs = got["inputs"]
+        inputs = {**(inputs or {}), **got["inputs"]}
         t_end = t_end if t_end is not None else got.get("t_end")
     metrics = list(args.metric) or list(graph.meta.get("metrics") or {})
     if not metrics:
@@ -169,6 +181,32 @@ def run(args: argparse.Namespace) -> int:
         print(f"{len(with_errors)} of {len(table)} cases failed (their error is in metrics.csv)")
     print(f"{len(table)} cases in {out.wall_s:.1f} s; wrote {', '.join(str(f) for f in files)}")
     return 0
+
+
+def closed_loop(graph):
+    """``(closed graph, its inputs)``: the model's control derived from its meta, as ``emr simulate --control``.
+
+    The tuning inputs are then computed by the control's blocks; the inputs of the
+    closed loop are the model's others and the control's own (its references).
+    """
+    try:
+        from inversion import derive_control  # the CLI may use the upper layers, inside its commands
+    except ImportError:
+        raise EMRError("--control needs the 'inversion' package (install emr with its inversion layer)") from None
+    control = derive_control(graph)
+    closed = control.graph
+    return closed, {**closed.meta.get("inputs", {}), **control.inputs}
+
+
+def _no_control_keys(graph, axes) -> None:
+    # a strategy or a controller exists only in the closed loop: say where the key is found
+    if not graph.meta.get("objectives"):
+        return
+    for key in axes:
+        el = key.partition(".")[0]
+        if ":" not in key and el not in graph.elements:
+            raise StudyError(f"--param '{key}': model '{graph.name}' has no element '{el}'; the strategy and the "
+                             "control blocks derived from the model's meta are in the closed loop: add --control")
 
 
 def plot(out, keys: list[str], path: Path, limits: dict[str, float] | None = None) -> Path:
@@ -252,4 +290,4 @@ def _short(v) -> str:
     return f"{v:g}" if math.isfinite(v) else "nan"
 
 
-__all__ = ["HELP", "configure", "parse_axes", "parse_limits", "plot", "read_inputs", "run"]
+__all__ = ["HELP", "closed_loop", "configure", "parse_axes", "parse_limits", "plot", "read_inputs", "run"]
