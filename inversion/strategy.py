@@ -12,10 +12,13 @@ A strategy is an `emr.ControlBlock` of kind ``"strategy"`` (dark blue in EMR) wi
   the absolute reference of a coupling branch (one branch then takes the rest) or the
   reference of an objective; a *weight* is a weighting criterion :math:`k_W`.
 
-Its outputs are discrete states (``next_<z>`` rules run every ``sample_time``) or
-internals.  `RuleBasedStrategy` is the base users subclass; `FixedRatio` is ready-made.
-Instead of a block, `derive_control` also accepts a factory: an object with a
-``build(graph)`` method, or a callable ``f(graph)``, returning such a block.
+Its outputs are discrete states (``next_<z>`` rules run every ``sample_time``, which
+they read as ``p.dt``) or internals.  `RuleBasedStrategy` is the base users subclass;
+`FixedRatio` is ready-made.  Instead of a block, `derive_control` also accepts a factory:
+an object with a ``build(graph)`` method, or a callable ``f(graph)``, returning such a
+block (a class is refused: it is an instance that is wanted).  A supply whose target is
+no branch is refused with the branches that exist (`coupling_branches`).  The guide,
+with a worked example, is ``docs/strategy.md``.
 """
 from __future__ import annotations
 
