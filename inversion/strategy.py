@@ -320,11 +320,14 @@ def stray_note(d, y: str, branches) -> str:
     str
         ``"; strategy 'ems' supplies reference:L_bat.i, which is no branch of 'bus.i'
         (its branches: chop_fc.i_O (bus.i1), ...)"``, or ``""`` when every supply
-        names one of them (or there is no strategy).
+        names one of them, an objective or a branch of another coupling (or there is
+        no strategy).
     """
     if d.strategy is None:
         return ""
-    stray = unmatched_supplies(d.supplies, set(branches) | set(d.objectives))
+    # a supply for a branch of another coupling is no stray: that coupling reads it
+    elsewhere = {b for bs in coupling_branches(d.variables).values() for b in bs}
+    stray = unmatched_supplies(d.supplies, set(branches) | set(d.objectives) | elsewhere)
     if not stray:
         return ""
     return (f"; strategy '{d.strategy.name}' supplies {', '.join(stray)}, which is no branch of '{y}' "
