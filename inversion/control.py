@@ -161,6 +161,8 @@ class Control:
         self.inputs = inputs
         self.strategy = strategy
         self.separation = separation
+        #: Every variable of the closed loop at t = 0 (the holds started), as the derivation saw it.
+        self.start_values: dict[str, float] = {}
 
     def block(self, name: str) -> Block:
         """A block by name (or by the element it inverts, when unique)."""

@@ -67,6 +67,7 @@ from .derivation import DEFAULT_RESPONSE, INF, SEPARATION, Derivation
 from .errors import CriterionError, HeldTuningInputWarning, InversionError
 from .resolve import canonical, resolve
 from .start import apply_ramps, ramp_plan
+from .timing import limited_times
 from .rules import RULES, reference_block, rule_for, weighting
 from .rules.ranges import carried_set, feed_ranges
 from .rules.relations import initial_value
@@ -154,10 +155,23 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
     >>> [b.kind for b in control.blocks]
     ['controller', 'direct', 'direct', 'direct', 'estimator', 'direct', 'controller', 'direct']
     """
-    d = resolve(graph, objectives, tuning, controllers=controllers, strategy=strategy, measured=measured,
-                compensate=compensate, limits=limits, response_time=response_time, separation=separation,
-                avoid=avoid)
-    control = close(d, build(d))
+    def derive(rt):
+        d = resolve(graph, objectives, tuning, controllers=controllers, strategy=strategy, measured=measured,
+                    compensate=compensate, limits=limits, response_time=rt, separation=separation, avoid=avoid)
+        return d, close(d, build(d))
+
+    d, control = derive(response_time)
+    longer = limited_times(d, control, control.start_values)
+    if longer:
+        # once more, with the outer loops no faster than the limited chain below them follows
+        rt = d.response_time
+        given_rt = dict(rt) if isinstance(rt, dict) or hasattr(rt, "items") else (
+            {d.variables.vars[o].element: rt for o in d.objectives} if rt is not None else {})
+        given_rt.update({el: t for el, (t, _) in longer.items()})
+        d, control = derive(given_rt)
+        for b in control.blocks:
+            if b.inverts in longer and b.kind == CONTROLLER:
+                b.tuning_note = longer[b.inverts][1]
     # what was asked (not what was resolved from meta): enough to derive the same control again
     given = dict(objectives=objectives, tuning=tuning, controllers=controllers, strategy=strategy,
                  measured=measured, compensate=compensate, limits=limits, response_time=response_time,
@@ -342,7 +356,9 @@ def close(d: Derivation, asm: Assembly) -> Control:
         closed.meta["inputs"].update(run_inputs)
         settle_holds(closed, asm.objective_sources, start, initial_value)
     objectives = {d.objective_names[q]: src for q, src in asm.objective_sources.items()}
-    return Control(g, closed, list(d.paths), asm.blocks, objectives, run_inputs, st, d.separation)
+    control = Control(g, closed, list(d.paths), asm.blocks, objectives, run_inputs, st, d.separation)
+    control.start_values = at_start or {}
+    return control
 
 
 __all__ = [

@@ -26,6 +26,8 @@ Example
 """
 from __future__ import annotations
 
+import math
+
 import networkx as nx
 
 from .derivation import DEFAULT_RESPONSE
@@ -119,4 +121,64 @@ def objective_times(vg, paths, given: dict[str, float], separation: float) -> di
     return out
 
 
-__all__ = ["loads", "objective_times"]
+
+
+def limited_times(d, control, values: dict[str, float]) -> dict[str, tuple[float, str]]:
+    """``{element: (settling time [s], why)}`` for the outer loops asking faster than the limited chain below follows.
+
+    An inner loop limited by the range its tuning input leaves (`inversion.rules.ranges`)
+    cannot follow any reference at its nominal speed: to cross the range of its state
+    :math:`[x_{lo}, x_{hi}]` it needs at least
+
+    .. math:: T_{cross} = \\frac{x_{hi} - x_{lo}}{\\max(|f_X(a_{lo}, w, x_0)|, |f_X(a_{hi}, w, x_0)|)}
+
+    at the largest rate the ends of its output's range give (evaluated at t = 0, on
+    ``values``).  An automatically tuned loop around it aiming faster than
+    ``separation`` times that asks what the chain cannot give; its settling time is
+    lengthened to it.
+    """
+    from .rules.relations import rel_args, var_local
+
+    blocks = {b.name: b for b in control.blocks}
+    feeds = control.graph.feeds
+    out: dict[str, tuple[float, str]] = {}
+    for b in control.blocks:
+        outer = blocks.get(b.outer) if b.kind == "controller" and b.outer else None
+        if outer is None or outer.target_time is None:
+            continue
+        blk, el = b.element, d.graph.elements[b.inverts]
+        x = (blk.loop or {}).get("state") or f"{b.inverts}.{b.relation[2:]}"
+        a = b.reference_of[0]
+        reach = [values.get(f"{b.name}.{var_local(x)}_reach{k}") for k in (0, 1)]
+        if any(r is None or not math.isfinite(r) for r in reach):
+            continue
+        lo, hi = float(blk.params.lo), float(blk.params.hi)
+        if f"{b.name}.rng0" in feeds:
+            ends = [values.get(feeds[f"{b.name}.rng{k}"], math.nan) for k in (0, 1)]
+            lo, hi = max(lo, min(ends)), min(hi, max(ends))
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            continue
+        args = rel_args(el, b.relation, d.variables)
+        rates = []
+        for end in (lo, hi):
+            vals = [end if q == a else (0.0 if local == "t" else values.get(q, 0.0)) for local, q in args]
+            try:
+                rates.append(abs(float(el.relations[b.relation](el.params.as_tuple(), *vals))))
+            except (ArithmeticError, TypeError, ValueError):
+                rates.append(0.0)
+        best = max(rates)
+        span = abs(reach[1] - reach[0])
+        if not best > 0 or not span > 0:
+            continue
+        cross = span / best
+        need = d.separation * cross
+        if need > outer.target_time * (1.0 + 1e-9):
+            unit = d.variables.vars[x].unit
+            out[outer.inverts] = (need, f"lengthened from {outer.target_time:.3g} s: the limited chain below "
+                                  f"('{b.name}') needs {cross:.3g} s to cross its range {min(reach):.4g}–"
+                                  f"{max(reach):.4g} {unit} at the {best:.4g} {unit}/s it reaches at t = 0, and the "
+                                  f"loop around it settles ×{d.separation:g} slower than that")
+    return out
+
+
+__all__ = ["limited_times", "loads", "objective_times"]

@@ -176,11 +176,11 @@ class FanLoad(Source):
         return T * omega
 
 
-def fan_drive() -> emr.Graph:
+def fan_drive(inductance: float = 1e-3) -> emr.Graph:
     """A 24 V fan: source, chopper, armature, DC machine, rotor inertia, fan load."""
     g = emr.Graph("fan")
     g.chain(VoltageSource("src", voltage=24.0, resistance=0.05), Chopper("chop"),
-            Inductor("arm", inductance=1e-3, resistance=0.3), DCMachine("mot", k=0.05),
+            Inductor("arm", inductance=inductance, resistance=0.3), DCMachine("mot", k=0.05),
             ShaftInertia("rotor", inertia=2e-3, friction=1e-5), FanLoad("fan", k_fan=2e-6))
     return g
 
