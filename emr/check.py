@@ -109,8 +109,8 @@ def find_problems(graph) -> list[Problem]:
     vg = graph.variables()
     for target, source in graph.feeds.items():
         if source not in vg.alias:
-            problems.append(Problem(FEED, f"input '{target}' reads '{source}', which is no variable of the graph",
-                                    [target.split(".")[0]], [], [target, source]))
+            problems.append(Problem(FEED, f"input '{target}' reads '{source}', which is no variable of the graph"
+                                    + _feed_hint(graph, vg, source), [target.split(".")[0]], [], [target, source]))
     # a doubly imposed link leaves its received variables unaliased, so they form no false cycle:
     # loops elsewhere are still reported in the same error
     for loop in vg.algebraic_loops():
@@ -118,6 +118,22 @@ def find_problems(graph) -> list[Problem]:
         problems.append(Problem(LOOP, " → ".join(loop) + " (no integration breaks it; elements "
                                 + ", ".join(els) + ")", els, [], loop))
     return problems
+
+
+def _feed_hint(graph, vg, source: str) -> str:
+    # name the element read from and what it has: a loss asked of an element without a
+    # loss relation says which audit variables (and other variables) it does have
+    name, _, local = source.partition(".")
+    el = graph.elements.get(name)
+    if el is None:
+        return f" (no element '{name}')"
+    own = [q.split(".", 1)[1] for q, info in vg.vars.items() if info.element == name and info.role != "fed"]
+    audit = [x for x in ("loss", "supplied", "stored") if x in own]
+    if local in ("loss", "supplied", "stored"):
+        has = (f"its audit variables are {', '.join(audit)}" if audit else "it has no audit relation")
+        return (f": element '{name}' ({type(el).__name__}) has no '{local}' relation, {has} "
+                f"(its variables: {', '.join(own) or 'none'})")
+    return f": element '{name}' ({type(el).__name__}) has the variables {', '.join(own) or 'none'}"
 
 
 def report(graph) -> str:

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 # executing and compiling the source is emr.jit's job; its entry points are kept here too
 from .jit import build, compile_loop, define_functions, jitted, register_source
-from .variables import ALGEBRAIC, DISCRETE, INPUT, STATE
+from .variables import ALGEBRAIC, AUDIT, DISCRETE, INPUT, STATE
 
 
 #: Fixed-step methods whose sampled blocks update at the end of the previous step (see
@@ -116,7 +116,9 @@ def generate(graph, vg, method: str, audit: bool = True, jacobian_every: int = J
     params = tuple(el.params.as_tuple() for el in elements)
     states = vg.states()
     inputs = vg.inputs()
-    order = vg.order()
+    # the audit's variables are values like the others (logged, fed); compiled without
+    # the audit, only those an input reads are kept
+    order = [q for q in vg.order(audit=True) if audit or vg.vars[q].role != AUDIT or vg.dag.out_degree(q)]
     discretes = vg.discretes()
     values = inputs + order + discretes
     audit_rows: list[tuple[str, str, str]] = []
@@ -202,7 +204,12 @@ def generate(graph, vg, method: str, audit: bool = True, jacobian_every: int = J
             f = vg.alias[f"{ln.up.element.name}.{ln.up.spec.flow}"]
             derivs.append(f"dx[{nx + m}] = {_ref(layout, e)} * {_ref(layout, f)}  # power of link {owner} [W]")
         else:
-            derivs.append(f"dx[{nx + m}] = {call(graph.elements[owner], kind)}  # {kind} power of {owner} [W]")
+            q = f"{owner}.{kind}"
+            # the power is a value already computed in causal order: read it, not again
+            # (an element whose own variable bears the name keeps the relation's call)
+            src = (_ref(layout, q) if q in layout._vidx and vg.vars[q].role == AUDIT
+                   else call(graph.elements[owner], kind))
+            derivs.append(f"dx[{nx + m}] = {src}  # {kind} power of {owner} [W]")
     dset = set(discretes)
     stores = [f"v[{j}] = v_{j}" for j, q in enumerate(values) if q not in dset]
     body = loads + consts + algebraic + derivs + stores

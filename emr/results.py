@@ -9,6 +9,13 @@ links, :math:`E_{supplied}` the power a source draws from its internal reservoir
 :math:`E_{lost}` its ``loss`` relation and :math:`\\Delta E_{stored}` the change of its
 ``stored`` relation.  The integrals are states of the run, integrated by the same
 method as the model, so the error left is the integrator's.
+
+A loss fed to an element that takes it as a power input (``g.feed("heat.P",
+"bat.loss")``: a `emr.library.HeatSource` declares ``power_inputs = ("P",)``) is
+*transferred*: the battery's row keeps it as lost and marks it ``transferred`` to the
+heat source, whose row keeps it as supplied and marks it ``received`` from the battery;
+the graph's totals (`EnergyAudit.totals`) count that energy once, where it finally
+leaves (an ambient) or stays (a heat capacity).
 """
 from __future__ import annotations
 
@@ -33,6 +40,12 @@ class AuditRow:
     stored: float
     lost: float
     checked: bool
+    #: energy of its loss fed to other elements as their supplied power [J], and to whom
+    transferred: float = 0.0
+    transferred_to: tuple[str, ...] = ()
+    #: energy of its supplied power that is another element's loss [J], and whose
+    received: float = 0.0
+    received_from: tuple[str, ...] = ()
 
     @property
     def error(self) -> float:
@@ -59,6 +72,22 @@ class EnergyAudit(list):
         vals = [r.relative_error for r in self if r.checked]
         return max(vals) if vals else 0.0
 
+    def totals(self) -> dict[str, float]:
+        """The graph's balance [J]: ``supplied`` from reservoirs, ``lost``, ``stored``, ``error``.
+
+        An energy transferred from one element's loss to another's supply (see the module
+        docstring) is counted once: neither lost by the first nor supplied by the second.
+        The links cancel, each counted out of one element and into another, so
+        ``error = supplied - lost - stored``, the sum of the rows' errors.
+        """
+        moved = sum(r.transferred for r in self)
+        supplied = sum(r.supplied for r in self) - sum(r.received for r in self)
+        lost = sum(r.lost for r in self) - moved
+        stored = sum(r.stored for r in self)
+        links = sum(r.e_in - r.e_out for r in self)
+        return {"supplied": supplied, "lost": lost, "stored": stored, "transferred": moved,
+                "error": links + supplied - lost - stored}
+
     def row(self, element: str) -> AuditRow:
         """The row of one element."""
         for r in self:
@@ -78,7 +107,32 @@ class EnergyAudit(list):
             err = f"{r.relative_error:10.2e}" if r.checked else f"{'—':>10}"
             lines.append(f"{r.element:<14}{r.kind:<18}{r.e_in:13.5g}{r.supplied:13.5g}{r.e_out:13.5g}"
                          f"{r.stored:13.5g}{r.lost:13.5g}{err}")
+        for r in self:
+            if r.transferred:
+                lines.append(f"  {r.transferred:.5g} J lost by {r.element} transferred to "
+                             f"{', '.join(r.transferred_to)} (counted once in the totals)")
         return "\n".join(lines)
+
+
+def _mark_transfers(rows: EnergyAudit, graph, alias: dict[str, str], integ: dict) -> None:
+    # a power input fed from another element's loss takes that loss as its supply: the
+    # energy is the integral of the loss the audit already holds
+    by_name = {r.element: r for r in rows}
+    for target, source in graph.feeds.items():
+        name, _, local = target.partition(".")
+        el = graph.elements.get(name)
+        canon = alias.get(source, source)
+        owner, _, what = canon.partition(".")
+        if el is None or local not in getattr(el, "power_inputs", ()) or what != "loss":
+            continue
+        if ("loss", owner) not in integ or owner not in by_name or name not in by_name:
+            continue
+        energy = integ[("loss", owner)]
+        giver, taker = by_name[owner], by_name[name]
+        giver.transferred += energy
+        giver.transferred_to += (name,)
+        taker.received += energy
+        taker.received_from += (owner,)
 
 
 class Result:
@@ -216,6 +270,7 @@ class Result:
             if el.kind == "source" and "supplied" not in el.relations and "loss" not in el.relations:
                 checked = False  # an ideal source: nothing independent to check
             rows.append(AuditRow(el.name, el.kind, e_in, e_out, supplied, stored, lost, checked))
+        _mark_transfers(rows, self.graph, lay.alias, integ)
         return rows
 
     def _relation_at(self, el, rel, row) -> float:

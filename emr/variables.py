@@ -8,6 +8,13 @@ relations of the elements become edges ``argument → output`` of a networkx
 ``d:element.state`` and a discrete update ``next:element.z``.  States, inputs,
 discrete states and time are roots: integration (or sampling) breaks every cycle
 through them, so a cycle left among algebraic nodes is an algebraic loop.
+
+The relations of the energy audit are variables too: ``bat.loss`` (power dissipated
+[W]), ``bat.supplied`` (power drawn from a source's reservoir [W]) and ``bat.stored``
+(energy stored [J]), of role ``audit``.  They are algebraic (computed in causal order,
+logged, fed to inputs: ``g.feed("heat.P", "bat.loss")``), but a role of their own keeps
+them apart from the variables of the power chain: no inversion walks through them
+(``algebraic`` below lists only the chain's).
 """
 from __future__ import annotations
 
@@ -15,14 +22,23 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 
+from .elements import AUDIT_RELATIONS
 from .forms import resolve
-from .ports import EFFORT
+from .ports import EFFORT, Var
 
 STATE = "state"
 ALGEBRAIC = "algebraic"
 INPUT = "input"
 DISCRETE = "discrete"
 TIME = "t"
+#: role of the variables of the energy audit (``element.loss``, ``.supplied``, ``.stored``)
+AUDIT = "audit"
+#: declaration of each audit variable (unit, description of element ``{name}``)
+AUDIT_VARS = {
+    "loss": Var("W", "power dissipated by '{name}' (its loss relation)"),
+    "supplied": Var("W", "power drawn from the reservoir of '{name}' (its supplied relation)"),
+    "stored": Var("J", "energy stored in '{name}' (its stored relation)"),
+}
 
 
 @dataclass
@@ -86,6 +102,11 @@ class VariableGraph:
                 self._add(el, local, INPUT, declared[local])
             for local in list(el.internals) + sorted(imposed - set(el.states)):
                 self._add(el, local, ALGEBRAIC, declared[local], relation=local if local in el.relations else None)
+            for rel in AUDIT_RELATIONS:
+                # a variable of the element's own of that name keeps it (it is not its audit)
+                if rel in el.relations and rel not in declared:
+                    var = AUDIT_VARS[rel]
+                    self._add(el, rel, AUDIT, Var(var.unit, var.description.format(name=el.name)), relation=rel)
 
     def _add(self, el, local, role, var, relation=None):
         q = f"{el.name}.{local}"
@@ -149,7 +170,7 @@ class VariableGraph:
                     node = f"d:{el.name}.{rel[2:]}"
                 elif rel.startswith("next_"):
                     node = f"next:{el.name}.{rel[5:]}"
-                elif rel in ("loss", "stored", "supplied") or rel.startswith("inv__"):
+                elif rel.startswith("inv__"):
                     continue
                 else:
                     node = f"{el.name}.{rel}"
@@ -164,6 +185,10 @@ class VariableGraph:
         """Canonical algebraic variables."""
         return [q for q, v in self.vars.items() if v.role == ALGEBRAIC]
 
+    def audit(self) -> list[str]:
+        """Canonical variables of the energy audit (``element.loss``, ``.supplied``, ``.stored``)."""
+        return [q for q, v in self.vars.items() if v.role == AUDIT]
+
     def states(self) -> list[str]:
         """Canonical continuous states, in element order."""
         return [q for q, v in self.vars.items() if v.role == STATE]
@@ -177,8 +202,8 @@ class VariableGraph:
         return [q for q, v in self.vars.items() if v.role == INPUT]
 
     def algebraic_loops(self) -> list[list[str]]:
-        """One cycle for each strongly connected set of algebraic variables."""
-        alg = set(self.algebraic())
+        """One cycle for each strongly connected set of algebraic variables (audit ones included)."""
+        alg = set(self.algebraic()) | set(self.audit())
         sub = self.dag.subgraph(alg)
         loops = []
         for comp in nx.strongly_connected_components(sub):
@@ -187,9 +212,13 @@ class VariableGraph:
                 loops.append([u for u, _ in cyc] + [cyc[0][0]])
         return loops
 
-    def order(self) -> list[str]:
-        """Algebraic variables in causal (topological) order; raises on a loop."""
-        alg = set(self.algebraic())
+    def order(self, audit: bool = False) -> list[str]:
+        """Algebraic variables in causal (topological) order; raises on a loop.
+
+        With ``audit``, the audit's variables too, each after what it reads and before
+        what reads it (the order the compiled loop evaluates them in).
+        """
+        alg = set(self.algebraic()) | (set(self.audit()) if audit else set())
         sub = self.dag.subgraph(alg)
         return [q for gen in nx.topological_generations(sub) for q in sorted(gen)]
 

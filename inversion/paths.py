@@ -69,7 +69,9 @@ class TuningPath:
 def augmented(vg) -> nx.DiGraph:
     """The variable dag of the model elements plus an integration edge ``d:X → X`` per state.
 
-    Nodes owned by control blocks (``emr.ControlBlock``) are left out.
+    Nodes owned by control blocks (``emr.ControlBlock``) are left out, and so are the
+    energy audit's variables (``bat.loss``: role ``audit``), fed or not: a loss feeding a
+    heat source is no step of a power chain.
     """
     control = {name for name, el in vg.graph.elements.items() if isinstance(el, ControlBlock)}
 
@@ -80,6 +82,7 @@ def augmented(vg) -> nx.DiGraph:
     for q in vg.states():
         h.add_edge(f"d:{q}", q, integration=True)
     h.remove_nodes_from([n for n in list(h) if owner(n) in control])
+    h.remove_nodes_from([q for q, info in vg.vars.items() if info.role == "audit" and q in h])
     return h
 
 

@@ -82,10 +82,30 @@ class ThermalConductance(MonoConversion):
 class HeatSource(Source):
     """Heat injected upstream of a thermal capacity (the losses of a battery or a machine).
 
-    .. math:: S = P / T
+    .. math:: S = (P_0 + P) / T
 
-    ``P`` is an input: feed it a loss (``g.feed("heat.P", "mot.loss_w")``) or a profile.
+    :math:`P_0` is the constant ``power``; ``P`` is an input: feed it an element's loss,
+    ``g.feed("heat.P", "bat.loss")`` (every element with a ``loss`` relation has the
+    variable ``<element>.loss`` [W]), or give it a profile.  Fed from a loss, the energy
+    audit counts that heat once: lost by the element and received here, it is
+    *transferred* (``power_inputs``; `emr.results.EnergyAudit.totals`).
+
+    Examples
+    --------
+    >>> from emr import Graph
+    >>> from emr.library import Battery, ResistiveLoad, Inductor, ThermalCapacity, ThermalConductance, Ambient
+    >>> g = Graph("warm").chain(Battery("bat", capacity_ah=10.0, nominal_voltage=48.0, resistance=0.1),
+    ...                         Inductor("wire", inductance=1e-3), ResistiveLoad("load", resistance=2.0))
+    >>> g = g.chain(HeatSource("heat"), ThermalCapacity("cell", capacity=500.0), ThermalConductance("fin",
+    ...             conductance=2.0), Ambient("air"))
+    >>> g.feed("heat.P", "bat.loss")
+    >>> g.check().variables().vars["bat.loss"].unit
+    'W'
     """
+
+    #: inputs carrying a power another element loses (fed from its ``loss``): the audit
+    #: counts it as transferred from that element, not as supplied anew
+    power_inputs = ("P",)
 
     class Params(Params):
         power: float = Field(0.0, description="constant heat flow [W]")
