@@ -125,3 +125,18 @@ def test_feeding_an_audit_variable_the_element_lacks_names_the_element():
     with pytest.raises(CausalityError, match="element 'fin' .ThermalConductance. has no 'loss' relation, "
                                              "it has no audit relation"):
         g.check()
+
+
+def test_a_study_reads_audit_variables_as_metrics_and_columns():
+    from emr.study import Study
+
+    g = _warm()
+    sim = g.check().compile(dt=2e-3, method="rk4")
+    study = Study(sim, [{}, {"bat.resistance": 0.2}], t_end=5.0, metrics=["mean:bat.loss", "final:cell.stored"])
+    table = study.run("serial", progress=False).metrics
+    loss = table["mean:bat.loss"].to_numpy()
+    cur1, cur2 = 48.0 / 2.1, 48.0 / 2.2
+    # after the 50 ms electrical transient, the loss is R I²
+    assert loss[0] == pytest.approx(0.1 * cur1 ** 2, rel=2e-2)
+    assert loss[1] == pytest.approx(0.2 * cur2 ** 2, rel=2e-2)
+    assert table["final:cell.stored"][1] > table["final:cell.stored"][0] > 0
