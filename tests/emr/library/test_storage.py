@@ -184,3 +184,23 @@ def test_battery_and_supercapacitor_behind_choppers_on_a_dc_bus():
     p_src = res.final("bat.u") * res.final("bat.i") + res.final("sc.u") * res.final("sc.i")
     assert p_src > p_bus
     assert res.energy_audit().max_relative_error < 1e-6
+
+
+@pytest.mark.parametrize("storage", ["bat", "sc"])
+def test_derived_control_holds_a_bus_fed_by_the_storage_through_a_boost_chopper(storage):
+    from inversion import derive_control
+
+    src = (Battery("src", capacity_ah=50.0, nominal_voltage=300.0, ocv=(280.0, 330.0), resistance=0.05,
+                   initial_soc=0.7) if storage == "bat" else
+           Supercapacitor("src", capacitance=60.0, resistance=0.01, initial_voltage=250.0, voltage_max=270.0))
+    g = emr.Graph(f"boost-{storage}")
+    g.chain(src, Inductor("L", inductance=1e-3, resistance=0.01), Chopper("chop"),
+            Capacitor("c_bus", capacitance=5e-3, initial_voltage=600.0), ResistiveLoad("load", resistance=20.0))
+    ctl = derive_control(g, objectives={"c_bus.u": 600.0}, tuning=["chop.m"], limits={"chop.m": (0.0, 1.0)})
+    # the direct path on the power chain: the storage's state is no step of it
+    assert [list(getattr(p, "nodes", p)) for p in ctl.paths] == [["chop.m", "chop.u_h", "L.i", "chop.i_O", "c_bus.u"]]
+    res = ctl.graph.compile(dt=1e-5, method="euler").run(0.5, ctl.inputs)
+    assert res.final("c_bus.u") == pytest.approx(600.0, rel=2e-3)
+    # the storage delivers the load's 18 kW and its losses
+    assert res.final("src.u") * res.final("src.i") > 600.0 ** 2 / 20.0
+    assert res.energy_audit().max_relative_error < 1e-6
