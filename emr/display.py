@@ -36,6 +36,10 @@ def audit_html(audit) -> str:
     rows = [[r.element, r.kind, r.e_in, r.supplied, r.e_out, r.stored, r.lost,
              r.relative_error if r.checked else None] for r in audit]
     cap = f"energy audit — largest relative balance error {audit.max_relative_error:.2e}"
+    moved = [f"{r.transferred:.5g} J lost by {r.element} transferred to {', '.join(r.transferred_to)}"
+             for r in audit if r.transferred]
+    if moved:
+        cap += " — " + "; ".join(moved) + " (counted once in the totals)"
     return html_table(["element", "kind", "in [J]", "supplied [J]", "out [J]", "stored [J]", "lost [J]",
                        "relative error"], rows, caption=cap)
 

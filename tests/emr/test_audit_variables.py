@@ -140,3 +140,11 @@ def test_a_study_reads_audit_variables_as_metrics_and_columns():
     assert loss[0] == pytest.approx(0.1 * cur1 ** 2, rel=2e-2)
     assert loss[1] == pytest.approx(0.2 * cur2 ** 2, rel=2e-2)
     assert table["final:cell.stored"][1] > table["final:cell.stored"][0] > 0
+
+
+def test_the_audit_table_says_what_was_transferred():
+    res = _warm().check().compile(dt=2e-3, method="rk4").run(1.0)
+    html = res.energy_audit()._repr_html_()
+    assert "J lost by bat transferred to heat (counted once in the totals)" in html
+    plain = ev_demo().compile(dt=1e-3, method="euler").run(0.01, {"chop.m": 0.6}).energy_audit()
+    assert "transferred" not in plain._repr_html_() and "transferred" not in str(plain)
