@@ -160,15 +160,18 @@ class Battery(Source):
             if not isinstance(data, dict):
                 return data
             data = dict(data)
-            n = len(data.get("soc_points", (0.0, 1.0)))
+            points = data.get("soc_points", (0.0, 1.0))
+            if np.ndim(points) != 1:
+                return data  # the field's own validation names the problem
+            n = len(points)
             ocv = data.get("ocv", ())
-            if isinstance(ocv, (int, float)):
-                data["ocv"] = (float(ocv),) * n
+            if np.ndim(ocv) == 0:
+                data["ocv"] = (ocv,) * n
             elif len(ocv) == 0 and "nominal_voltage" in data:
                 data["ocv"] = (data["nominal_voltage"],) * n
             res = data.get("resistance", 0.0)
-            if isinstance(res, (int, float)):
-                data["resistance"] = (float(res),) * n
+            if np.ndim(res) == 0:
+                data["resistance"] = (res,) * n
             return data
 
         @model_validator(mode="after")
