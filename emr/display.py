@@ -43,7 +43,7 @@ def audit_html(audit) -> str:
 def result_html(res) -> str:
     """A result as a table of its final states, under a line saying how it ran."""
     i = res.info
-    cap = (f"graph '{res.graph.name}': {i.get('method')}, dt = {i.get('dt')} s, {i.get('steps')} steps, "
+    cap = (f"graph '{res.graph_name}': {i.get('method')}, dt = {i.get('dt')} s, {i.get('steps')} steps, "
            f"t = {res.t[0]:g} … {res.t[-1]:g} s, {i.get('wall_s', 0):.3g} s of loop")
     rows = [[q, val, res.unit(q)] for q, val in res.final_state().items()]
     return html_table(["state", "final value", "unit"], rows, caption=cap)
@@ -86,7 +86,7 @@ def plot_result(res, *names: str, ax=None):
         a.legend(loc="best", fontsize="small")
         a.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(res.graph.name)
+    fig.suptitle(res.graph_name)
     return fig
 
 

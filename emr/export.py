@@ -15,13 +15,19 @@ A `Result` becomes
   back as the same data frame.
 
 The columns are those of ``Result.data``, in order: the states, the energy integrals of
-the audit (`audit_names`), then every other variable.
+the audit (`audit_names`), then every other variable; then the aliases (`Result.aliases`:
+received variables such as ``bat.i``, fed inputs), each a copy of the column it reads, so
+that every name ``res[...]`` takes is a column.  `load_result` reads a file back as the
+`Result` saved (aliases, audit, links, states and run figures in the metadata
+`result_meta`: the Parquet schema, a netCDF attribute, a JSON file beside a CSV file).
 
 >>> from emr.examples import ev_demo
 >>> res = ev_demo().compile(dt=1e-3, method="euler", engine="python").run(0.01, {"chop.m": 0.6})
 >>> df = res.to_pandas()
->>> df.shape == (res.data.shape[0], res.data.shape[1] - 1), df.attrs["units"]["chassis.v"]
+>>> df.shape == (res.data.shape[0], res.data.shape[1] - 1 + len(res.aliases)), df.attrs["units"]["chassis.v"]
 (True, 'm/s')
+>>> df["bat.i"].equals(df["L.i"])  # a received variable is the column of the one imposed
+True
 """
 from __future__ import annotations
 
@@ -69,7 +75,8 @@ def audit_description(res, name: str) -> str:
 
 
 def _columns(res, names) -> list[str]:
-    names = [n for n in (names or res.names) if n != "t"]
+    # by default every name res[...] takes: the columns of data, then the aliases
+    names = [n for n in (names or res.names + list(res.aliases)) if n != "t"]
     for n in names:
         if not res.has(n):
             res[n]  # raises the result's own error, naming the graph and the variable
@@ -104,9 +111,28 @@ def to_pandas(res, names: list[str] | None = None):
 
     cols = _columns(res, names)
     df = pd.DataFrame({n: res[n] for n in cols}, index=pd.Index(res.t, name="t"))
-    df.attrs = {"graph": res.graph.name, "units": {n: res.unit(n) for n in ["t"] + cols},
-                "descriptions": {n: res.description(n) for n in ["t"] + cols}, "info": _info(res)}
+    df.attrs = {"graph": res.graph_name, "units": {n: res.unit(n) for n in ["t"] + cols},
+                "descriptions": {n: res.description(n) for n in ["t"] + cols}, "info": _info(res),
+                META_KEY: result_meta(res, cols)}
     return df
+
+
+def result_meta(res, cols: list[str]) -> dict:
+    """What `load_result` needs besides the columns to give back the `Result` saved.
+
+    ``aliases`` maps each alias among ``cols`` to the column it reads (`Result.aliases`),
+    ``states`` names the states, ``links`` lists every link as `Result.links` does and
+    ``audit`` holds the rows of `Result.energy_audit` (None when the run kept none).
+    JSON writes every float by its shortest exact text, so the audit reads back bit for bit.
+    """
+    aliases = res.aliases
+    try:
+        audit = [[r.element, r.kind, r.e_in, r.e_out, r.supplied, r.stored, r.lost, r.checked]
+                 for r in res.energy_audit()]
+    except EMRError:
+        audit = None
+    return {"format": 1, "aliases": {a: aliases[a] for a in cols if a in aliases},
+            "states": list(res.final_state()), "links": [list(x) for x in res.links()], "audit": audit}
 
 
 def to_xarray(res, names: list[str] | None = None):
@@ -121,7 +147,8 @@ def to_xarray(res, names: list[str] | None = None):
     t = xr.Variable("t", res.t, attrs={"units": "s", "description": "time", "long_name": "time"})
     data = {n: xr.Variable("t", res[n], attrs={"units": res.unit(n), "description": res.description(n),
                                                "long_name": res.description(n) or n}) for n in cols}
-    attrs = {"graph": res.graph.name, **{k: _attr(v) for k, v in _info(res).items()}}
+    attrs = {"graph": res.graph_name, **{k: _attr(v) for k, v in _info(res).items()},
+             META_KEY: json.dumps(result_meta(res, cols), default=_json_default)}
     return xr.Dataset(data, coords={"t": t}, attrs=attrs)
 
 
@@ -130,6 +157,11 @@ def _attr(v):
     if v is None or isinstance(v, bool):
         return str(v)
     return v
+
+
+def _from_attr(v):
+    # the text _attr wrote back to None and booleans
+    return {"None": None, "True": True, "False": False}.get(v, v) if isinstance(v, str) else v
 
 
 def save(res, path, names: list[str] | None = None, compress: bool = False) -> Path:
@@ -148,7 +180,18 @@ def save(res, path, names: list[str] | None = None, compress: bool = False) -> P
         raise EMRError(f"cannot save results to '{path}': unknown extension '{ext}' "
                        f"(use {', '.join(FORMATS)})")
     if ext == ".csv":
-        return res.to_csv(path, names=["t"] + _columns(res, names))
+        cols = _columns(res, names)
+        res.to_csv(path, names=["t"] + cols)
+        # a CSV header holds names and units only: the rest goes beside it, in JSON
+        side = csv_sidecar(path)
+        try:
+            side.write_text(json.dumps({"graph": res.graph_name, "descriptions": {n: res.description(n)
+                                        for n in ["t"] + cols}, "info": _info(res),
+                                        META_KEY: result_meta(res, cols)}, default=_json_default),
+                            encoding="utf-8")
+        except OSError as exc:
+            raise EMRError(f"cannot write results to '{side}': {exc.strerror or exc}") from None
+        return path
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if ext == ".nc":
@@ -158,6 +201,12 @@ def save(res, path, names: list[str] | None = None, compress: bool = False) -> P
     except OSError as exc:
         raise EMRError(f"cannot write results to '{path}': {exc.strerror or exc}") from None
     return path
+
+
+def csv_sidecar(path) -> Path:
+    """The JSON file `save` writes beside a CSV log: ``run.csv`` → ``run.csv.json``."""
+    path = Path(path)
+    return path.with_name(path.name + ".json")
 
 
 def write_netcdf(ds, path, compress: bool = False) -> Path:
@@ -237,9 +286,11 @@ def load(path):
         for n in ds.data_vars:
             units[n] = ds[n].attrs.get("units", "")
             desc[n] = ds[n].attrs.get("description", "")
-        info = {k: v for k, v in ds.attrs.items() if k != "graph"}
+        info = {k: v for k, v in ds.attrs.items() if k not in ("graph", META_KEY)}
         df.attrs = {"graph": ds.attrs.get("graph", ""), "units": units, "descriptions": desc,
-                    "info": {k: (v.item() if isinstance(v, np.generic) else v) for k, v in info.items()}}
+                    "info": {k: _from_attr(v.item() if isinstance(v, np.generic) else v) for k, v in info.items()}}
+        if META_KEY in ds.attrs:
+            df.attrs[META_KEY] = json.loads(ds.attrs[META_KEY])
         return df
     if ext == ".parquet":
         import pyarrow.parquet as pq
@@ -249,7 +300,49 @@ def load(path):
         df = table.to_pandas()
         df.attrs = json.loads(raw) if raw else {}
         return df
-    return _read_csv(path, pd)
+    df = _read_csv(path, pd)
+    side = csv_sidecar(path)
+    if side.is_file():
+        try:
+            extra = json.loads(side.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise EMRError(f"cannot read '{side}' (saved beside '{path.name}'): {exc}") from None
+        df.attrs.update({k: extra[k] for k in ("graph", "descriptions", "info", META_KEY) if k in extra})
+    return df
+
+
+def load_result(path):
+    """Read a log written by `save` back as the `Result` saved (`Result.load`).
+
+    Its columns (``data``), aliases, units, descriptions, run figures (``info``), states,
+    links and energy audit are those of the result saved; an alias saved with its
+    column reads that column again.  A file without the metadata of `result_meta` (a CSV
+    file alone, a frame written by other means) gives a result whose every column is its
+    own, with no audit.
+
+    Raises
+    ------
+    EMRError
+        As `load`.
+    """
+    from .results import Result, _Saved
+
+    df = load(path)
+    attrs = dict(df.attrs)
+    meta = attrs.get(META_KEY) or {}
+    aliases = {a: c for a, c in (meta.get("aliases") or {}).items() if c in df.columns or c == "t"}
+    cols = [c for c in df.columns if c not in aliases]
+    data = np.empty((len(df), 1 + len(cols)))
+    data[:, 0] = df.index.to_numpy(dtype=float)
+    for j, c in enumerate(cols):
+        data[:, 1 + j] = df[c].to_numpy(dtype=float)
+    res = Result(None, data, attrs.get("info") or {})
+    units = dict(attrs.get("units") or {})
+    desc = dict(attrs.get("descriptions") or {})
+    res._saved = _Saved(Path(path), attrs.get("graph", ""), ["t"] + cols, aliases, units, desc,
+                        [q for q in meta.get("states", []) if q in df.columns],
+                        [tuple(x) for x in meta.get("links", [])], meta.get("audit"))
+    return res
 
 
 def _read_csv(path: Path, pd):
@@ -285,7 +378,10 @@ __all__ = [
     "audit_description",
     "audit_names",
     "load",
+    "csv_sidecar",
     "load_dataset",
+    "load_result",
+    "result_meta",
     "provenance",
     "save",
     "to_pandas",

@@ -82,19 +82,28 @@ class EnergyAudit(list):
 
 
 class Result:
-    """Logged run of a `Simulation`.
+    """Logged run of a `Simulation`, or one read back from a file (`Result.load`).
 
     ``res["chassis.v"]`` gives a variable over the logged times ``res.t`` (any qualified
-    name: canonical, an alias such as a received variable, a fed input).
+    name: canonical, an alias such as a received variable, a fed input).  `names` are the
+    columns of ``data``; `aliases` the other names ``res[...]`` takes, each the same
+    column as its canonical variable (``bat.i`` is the current the inductor imposes).
     """
 
     def __init__(self, sim, data: np.ndarray, info: dict):
         self._sim = sim
-        self.graph = sim.graph
-        self.layout = sim.layout
+        self.graph = sim.graph if sim is not None else None
+        self.layout = sim.layout if sim is not None else None
         self.data = data
         self.info = dict(info)
         self._audit: dict[str, int] | None = None
+        # a result read from a file has no simulation: what it needs was saved (`_Saved`)
+        self._saved: _Saved | None = None
+
+    @property
+    def graph_name(self) -> str:
+        """Name of the graph that ran (also for a result read from a file)."""
+        return self._saved.graph if self._saved is not None else self.graph.name
 
     @property
     def t(self) -> np.ndarray:
@@ -105,13 +114,32 @@ class Result:
     def names(self) -> list[str]:
         """The name of every column of ``data``, in order: ``t``, the states, the energy
         integrals of the audit (`emr.export.audit_names`), the other variables."""
+        if self._saved is not None:
+            return list(self._saved.names)
         return ["t"] + list(self.layout.states) + list(self._audit_columns()) + list(self.layout.values)
+
+    @property
+    def aliases(self) -> dict[str, str]:
+        """The names ``res[...]`` takes that are not columns of ``data``, each mapped to
+        the column it reads: a received variable to the variable the other side imposes
+        (``{"bat.i": "L.i"}``), a fed input to the variable it reads."""
+        if self._saved is not None:
+            return dict(self._saved.aliases)
+        cols = set(self.names)
+        out = {}
+        for q, canon in self.layout.alias.items():
+            if q not in cols and (canon == "t" or canon in self.layout._sidx or canon in self.layout._vidx):
+                out[q] = canon
+        return out
 
     def _audit_columns(self) -> dict[str, int]:
         if self._audit is None:
-            from .export import audit_names
+            if self._saved is not None:
+                self._audit = {}
+            else:
+                from .export import audit_names
 
-            self._audit = {n: 1 + self.layout.nx + m for m, n in enumerate(audit_names(self))}
+                self._audit = {n: 1 + self.layout.nx + m for m, n in enumerate(audit_names(self))}
         return self._audit
 
     def keys(self) -> list[str]:
@@ -126,16 +154,22 @@ class Result:
 
     def has(self, name: str) -> bool:
         """Whether ``name`` is a column (a variable, an alias of one, an audit integral)."""
+        if self._saved is not None:
+            return name in self._saved.index
         return name in self.layout.alias or name in self._audit_columns()
 
     def _col(self, name: str) -> int:
-        try:
-            return self.layout.column(self.layout.alias[name])
-        except (KeyError, TypeError):
-            if name in self._audit_columns():
-                return self._audit[name]
-            raise EMRError(f"result of graph '{self.graph.name}' has no variable '{name}' "
-                           f"(try one of: {', '.join(self.names[:12])}, ...)") from None
+        if self._saved is not None:
+            if isinstance(name, str) and name in self._saved.index:
+                return self._saved.index[name]
+        else:
+            try:
+                return self.layout.column(self.layout.alias[name])
+            except (KeyError, TypeError):
+                if isinstance(name, str) and name in self._audit_columns():
+                    return self._audit[name]
+        raise EMRError(f"result of graph '{self.graph_name}' has no variable '{name}' "
+                       f"(try one of: {', '.join(self.names[:12])}, ...)") from None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, self._col(name)]
@@ -146,10 +180,14 @@ class Result:
 
     def final_state(self) -> dict[str, float]:
         """Every state at the end of the run."""
-        return {q: self.final(q) for q in self.layout.states}
+        states = self._saved.states if self._saved is not None else self.layout.states
+        return {q: self.final(q) for q in states}
 
     def unit(self, name: str) -> str:
         """Unit of a column."""
+        if self._saved is not None:
+            self._col(name)
+            return self._saved.units.get(name, "")
         if name not in self.layout.alias and self.has(name):
             return "J"
         canon = self.layout.alias[name]
@@ -157,37 +195,84 @@ class Result:
         return "s" if canon == "t" else (info.unit if info else "-")
 
     def description(self, name: str) -> str:
-        """What a column holds, in words."""
+        """What a column holds, in words.
+
+        A received variable is described from the side of the element that receives it
+        (``bat.i``: "i received by 'bat' on its port 'out', imposed by 'L.i' (inductor
+        current)"), a fed input as what it is and what feeds it; a variable a port
+        imposes names its element as well as its port.
+        """
+        if self._saved is not None:
+            self._col(name)
+            return self._saved.descriptions.get(name, "")
         if name not in self.layout.alias and self.has(name):
             from .export import audit_description
 
             return audit_description(self, name)
         self._col(name)  # an unknown name raises, naming the graph
         canon = self.layout.alias[name]
+        if canon == "t":
+            return "time"
+        own = self._own_description(canon)
+        if name == canon:
+            return own
+        vars_ = self._sim.vg.vars
+        if name in vars_:  # an input fed by a signal
+            mine = vars_[name]
+            what = mine.description or mine.local
+            return f"{what} (input of '{mine.element}'), fed by '{canon}'" + (f" ({own})" if own else "")
+        el_name, _, local = name.partition(".")
+        el = self.graph.elements.get(el_name)
+        port = next((pn for pn, p in el.ports.items() if p.received == local), None) if el is not None else None
+        if port is None:
+            return own
+        return f"{local} received by '{el_name}' on its port '{port}', imposed by '{canon}'" + (
+            f" ({own})" if own else "")
+
+    def _own_description(self, canon: str) -> str:
         info = self._sim.vg.vars.get(canon)
-        return "time" if canon == "t" else (info.description if info else "")
+        if info is None:
+            return ""
+        text = info.description
+        # a port's variable is declared as "<symbol> on port '<port>'": which element's
+        # port it is must be said, or a received alias seems to name a port of its own
+        if text.endswith("'") and " on port '" in text:
+            text += f" of '{info.element}'"
+        return text
 
     # --- powers and energy -----------------------------------------------------------
+    def links(self) -> list[tuple[str, str, str, str, str]]:
+        """Every link as ``(name, upstream element, its effort, its flow, downstream
+        element)``, the effort and flow qualified on the upstream side (``"bat.u"``)."""
+        if self._saved is not None:
+            return [tuple(x) for x in self._saved.links]
+        return [(str(ln), ln.up.element.name, f"{ln.up.element.name}.{ln.up.spec.effort}",
+                 f"{ln.up.element.name}.{ln.up.spec.flow}", ln.down.element.name) for ln in self.graph.links]
+
     def _link(self, a: str, b: str):
-        for ln in self.graph.links:
-            names = (ln.up.element.name, ln.down.element.name)
-            if names == (a, b) or names == (b, a):
+        for ln in self.links():
+            if (ln[1], ln[4]) in ((a, b), (b, a)):
                 return ln
-        raise EMRError(f"graph '{self.graph.name}' has no link between '{a}' and '{b}'")
+        raise EMRError(f"graph '{self.graph_name}' has no link between '{a}' and '{b}'")
 
     def power(self, a: str, b: str) -> np.ndarray:
         """Power on the link between elements ``a`` and ``b``, positive from ``a`` to ``b`` [W]."""
-        ln = self._link(a, b)
-        up = ln.up.element.name
-        p = self[f"{up}.{ln.up.spec.effort}"] * self[f"{up}.{ln.up.spec.flow}"]
+        _, up, effort, flow, _ = self._link(a, b)
+        p = self[effort] * self[flow]
         return p if up == a else -p
 
     def link_powers(self) -> dict[str, np.ndarray]:
         """Power of every link, positive downstream [W]."""
-        return {str(ln): self.power(ln.up.element.name, ln.down.element.name) for ln in self.graph.links}
+        return {ln[0]: self.power(ln[1], ln[4]) for ln in self.links()}
 
     def energy_audit(self) -> EnergyAudit:
         """Per-element energy balance over the run (see the module docstring)."""
+        if self._saved is not None:
+            if self._saved.audit is None:
+                raise EMRError(f"result of graph '{self.graph_name}' read from '{self._saved.path}' holds no "
+                               "energy audit (compiled with audit=False, or a CSV file without its "
+                               f"'{self._saved.path.name}.json' beside it)")
+            return EnergyAudit(AuditRow(*row) for row in self._saved.audit)
         lay = self.layout
         if not lay.audit:
             raise EMRError(f"graph '{self.graph.name}' was compiled with audit=False: no energy audit")
@@ -231,7 +316,7 @@ class Result:
     def to_csv(self, path, names: list[str] | None = None) -> Path:
         """Write the log to CSV (a header of names with units, one row per logged time)."""
         path = Path(path)
-        names = names or self.names
+        names = names or self.names + list(self.aliases)
         cols = [self._col(n) for n in names]
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -249,7 +334,9 @@ class Result:
         keep = np.arange(0, self.data.shape[0], max(1, int(every)))
         if keep[-1] != self.data.shape[0] - 1:
             keep = np.append(keep, self.data.shape[0] - 1)
-        return Result(self._sim, self.data[keep], {**self.info, "log_every": self.info.get("log_every", 1) * every})
+        out = Result(self._sim, self.data[keep], {**self.info, "log_every": self.info.get("log_every", 1) * every})
+        out._saved = self._saved
+        return out
 
     def to_pandas(self, names: list[str] | None = None):
         """The log as a `pandas.DataFrame` (see `emr.export.to_pandas`)."""
@@ -270,16 +357,21 @@ class Result:
         return save(self, path, names, compress)
 
     @staticmethod
-    def load(path):
-        """Read a saved log back as a `pandas.DataFrame` (`emr.export.load`)."""
-        from .export import load
+    def load(path) -> Result:
+        """Read a log written by `save` back as a `Result` (`emr.export.load_result`).
 
-        return load(path)
+        Its columns, aliases, units, descriptions, run figures, states, links and energy
+        audit are those of the result saved (a CSV file keeps them in ``<file>.csv.json``
+        beside it); ``graph`` is None: the graph itself is not in the file.
+        """
+        from .export import load_result
+
+        return load_result(path)
 
     def summary(self) -> str:
         """A few lines: solver, steps, wall time, final states."""
         i = self.info
-        lines = [(f"graph '{self.graph.name}': {i.get('method')} ({i.get('engine')}), dt = {i.get('dt')} s, "
+        lines = [(f"graph '{self.graph_name}': {i.get('method')} ({i.get('engine')}), dt = {i.get('dt')} s, "
                   f"{i.get('steps')} steps, {i.get('wall_s', 0):.3f} s wall, compile {i.get('compile_s', 0):.2f} s")]
         for q, val in self.final_state().items():
             lines.append(f"  {q:<24} = {val:.6g} {self.unit(q)}")
@@ -299,4 +391,25 @@ class Result:
         return result_html(self)
 
     def __repr__(self) -> str:
-        return f"Result({self.graph.name!r}, {self.data.shape[0]} rows, t = {self.t[0]:g} … {self.t[-1]:g} s)"
+        return f"Result({self.graph_name!r}, {self.data.shape[0]} rows, t = {self.t[0]:g} … {self.t[-1]:g} s)"
+
+
+@dataclass
+class _Saved:
+    """What a result read from a file knows in place of its simulation."""
+
+    path: Path
+    graph: str
+    names: list[str]                 # the columns of ``data``, ``t`` first
+    aliases: dict[str, str]          # other names, to the column each reads
+    units: dict[str, str]
+    descriptions: dict[str, str]
+    states: list[str]
+    links: list
+    audit: list | None
+
+    @property
+    def index(self) -> dict[str, int]:
+        out = {n: j for j, n in enumerate(self.names)}
+        out.update({a: out[c] for a, c in self.aliases.items() if c in out})
+        return out

@@ -5,8 +5,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import emr
 from emr import EMRError
 from emr.examples import ev_demo
+from emr.export import csv_sidecar, load
 from emr.results import Result
 
 
@@ -44,7 +46,7 @@ def test_to_pandas_time_index_units_descriptions(res):
     df = res.to_pandas()
     assert df.index.name == "t"
     np.testing.assert_array_equal(df.index.to_numpy(), res.t)
-    assert list(df.columns) == res.names[1:]
+    assert list(df.columns) == res.names[1:] + list(res.aliases)
     assert df.attrs["units"]["chassis.v"] == "m/s" and df.attrs["units"]["t"] == "s"
     assert df.attrs["units"]["E[chop.out → mot.in]"] == "J"
     assert df.attrs["descriptions"]["chassis.v"] == res.description("chassis.v") != ""
@@ -63,7 +65,7 @@ def test_to_xarray_units_as_variable_attributes(res):
     assert ds["E_loss[L]"].attrs["units"] == "J"
     assert ds["L.i"].attrs["description"] == res.description("L.i")
     np.testing.assert_array_equal(ds["L.i"].to_numpy(), res["L.i"])
-    assert set(ds.data_vars) == set(res.names[1:])
+    assert set(ds.data_vars) == set(res.names[1:]) | set(res.aliases)
     assert ds.attrs["graph"] == "ev-demo"
 
 
@@ -71,21 +73,105 @@ def test_to_xarray_units_as_variable_attributes(res):
 def test_save_and_load_round_trip(res, tmp_path, ext):
     path = res.save(tmp_path / "sub" / f"run{ext}")
     assert path.is_file()
-    back = Result.load(path)
+    back = load(path)
     ref = res.to_pandas()
     assert list(back.columns) == list(ref.columns)
     np.testing.assert_array_equal(back.index.to_numpy(), ref.index.to_numpy())
     # bit for bit: CSV writes repr(float), the binary formats keep the doubles
     np.testing.assert_array_equal(back.to_numpy(), ref.to_numpy())
     assert back.attrs["units"] == ref.attrs["units"]
-    if ext != ".csv":
-        assert back.attrs["descriptions"] == ref.attrs["descriptions"]
-        assert back.attrs["graph"] == "ev-demo"
+    assert back.attrs["descriptions"] == ref.attrs["descriptions"]
+    assert back.attrs["graph"] == "ev-demo"
+
+
+@pytest.mark.parametrize("ext", [".nc", ".parquet", ".csv"])
+def test_result_load_gives_back_the_result_saved(res, tmp_path, ext):
+    back = emr.Result.load(res.save(tmp_path / f"run{ext}"))
+    assert isinstance(back, emr.Result) and back.graph is None and back.graph_name == "ev-demo"
+    assert back.names == res.names and back.aliases == res.aliases
+    np.testing.assert_array_equal(back.data, res.data)  # bit for bit, the audit's integrals included
+    for n in res.names + list(res.aliases):
+        np.testing.assert_array_equal(back[n], res[n])
+        assert back.unit(n) == res.unit(n) and back.description(n) == res.description(n)
+    assert back.info == res.info
+    assert back.final("bat.i") == res.final("L.i") == res.final("bat.i")
+    assert back.final_state() == res.final_state() == {"L.i": res.final("L.i"), "chassis.v": res.final("chassis.v")}
+    assert back.energy_audit() == res.energy_audit()
+    assert back.energy_audit().max_relative_error == res.energy_audit().max_relative_error
+    np.testing.assert_array_equal(back.power("L", "chop"), res.power("L", "chop"))
+    np.testing.assert_array_equal(back.power("chop", "L"), -res.power("L", "chop"))
+    assert back.link_powers().keys() == res.link_powers().keys()
+    pd.testing.assert_frame_equal(back.to_pandas(), res.to_pandas(), check_like=False)
+    assert back.to_pandas().attrs == res.to_pandas().attrs
+    assert back.summary().splitlines()[1:] == res.summary().splitlines()[1:]
+    # saved again, it is still the same result
+    again = emr.Result.load(back.save(tmp_path / f"again{ext}"))
+    np.testing.assert_array_equal(again.data, res.data)
+    assert again.energy_audit() == res.energy_audit() and again.aliases == res.aliases
+    # a loaded result starts a run as the result itself does
+    sim = ev_demo().compile(dt=1e-3, method="euler", engine="python")
+    np.testing.assert_array_equal(sim.run(0.06, {"chop.m": 0.6}, initial=back).data,
+                                  sim.run(0.06, {"chop.m": 0.6}, initial=res).data)
+
+
+def test_every_name_of_the_result_is_a_column(res, tmp_path):
+    df = res.to_pandas()
+    # a received variable (the battery's current is the inductor's) and a fed input
+    assert res.aliases["bat.i"] == "L.i"
+    np.testing.assert_array_equal(df["bat.i"].to_numpy(), res["L.i"])
+    assert df.attrs["units"]["bat.i"] == "A"
+    for name in list(res.layout.alias):
+        if name != "t":
+            np.testing.assert_array_equal(df[name].to_numpy(), res[name])
+    # a fed input: the chopper's ratio reads a control block's output
+    fed = ev_demo()
+    fed.add(Ratio("cmd"))
+    fed.feed("chop.m", "cmd.m")
+    out = fed.compile(dt=1e-3, method="euler", engine="python").run(0.01)
+    assert out.aliases["chop.m"] == "cmd.m"
+    np.testing.assert_array_equal(out.to_pandas()["chop.m"].to_numpy(), np.full(out.t.size, 0.6))
+    assert out.description("chop.m").endswith("(input of 'chop'), fed by 'cmd.m' (ratio commanded)")
+    back = emr.Result.load(out.save(tmp_path / "fed.parquet"))
+    np.testing.assert_array_equal(back["chop.m"], out["cmd.m"])
+    assert back.description("chop.m") == out.description("chop.m")
+
+
+class Ratio(emr.ControlBlock):
+    """A constant chopper ratio, as a block's output."""
+
+    internals = {"m": emr.Var("-", "ratio commanded")}
+
+    @staticmethod
+    def m(p):
+        return 0.6
+
+
+def test_descriptions_name_the_port_of_the_element_that_receives():
+    res = ev_demo().compile(dt=1e-3, method="euler", engine="python").run(0.002, {"chop.m": 0.6})
+    # the battery has one port, 'out': its current is received there, imposed by the inductor
+    assert res.description("bat.i") == "i received by 'bat' on its port 'out', imposed by 'L.i' (inductor current)"
+    assert res.description("mot.i") == "i received by 'mot' on its port 'in', imposed by 'chop.i_O' " \
+                                       "(i on port 'out' of 'chop')"
+    assert res.description("chop.i_O") == "i on port 'out' of 'chop'"
+    assert res.description("L.i") == "inductor current"
+
+
+def test_a_csv_file_alone_still_loads(res, tmp_path):
+    path = res.save(tmp_path / "run.csv")
+    assert csv_sidecar(path) == tmp_path / "run.csv.json" and csv_sidecar(path).is_file()
+    csv_sidecar(path).unlink()
+    back = emr.Result.load(path)
+    # without the file beside it: every column its own, units only, no audit
+    assert back.names == ["t"] + res.names[1:] + list(res.aliases) and back.aliases == {}
+    np.testing.assert_array_equal(back["bat.i"], res["bat.i"])
+    assert back.unit("chassis.v") == "m/s"
+    with pytest.raises(EMRError, match="holds no energy audit"):
+        back.energy_audit()
 
 
 def test_save_some_columns_and_errors(res, tmp_path):
     back = Result.load(res.save(tmp_path / "two.parquet", ["chassis.v", "E_loss[L]"]))
-    assert list(back.columns) == ["chassis.v", "E_loss[L]"]
+    assert back.names == ["t", "chassis.v", "E_loss[L]"]
     with pytest.raises(EMRError, match=r"unknown extension '\.xlsx' \(use \.nc, \.parquet, \.csv\)"):
         res.save(tmp_path / "run.xlsx")
     with pytest.raises(EMRError, match="no such file"):
@@ -108,7 +194,7 @@ def test_thinned_keeps_every_kth_row_and_the_last(res):
 def test_compressed_netcdf_and_provenance(res, tmp_path):
     from emr.export import provenance
 
-    back = Result.load(res.save(tmp_path / "run.nc", compress=True))
+    back = load(res.save(tmp_path / "run.nc", compress=True))
     np.testing.assert_array_equal(back.to_numpy(), res.to_pandas().to_numpy())
     p = provenance(["/usr/bin/emr", "reproduce", "fchev", "--out", "my dir"])
     assert p["command"] == "emr reproduce fchev --out 'my dir'"
