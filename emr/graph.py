@@ -79,17 +79,23 @@ class Graph:
             self.elements[el.name] = el
         return elements[-1] if elements else None
 
-    def connect(self, a: PortRef, b: PortRef) -> Link:
+    def connect(self, a: PortRef | str, b: PortRef | str) -> Link:
         """Link an ``out`` port to an ``in`` port (either order).
+
+        A port is ``element.port("out")`` or the text ``"element.port"`` naming an element
+        of the graph, as model files write links: ``g.connect("gear.out", "shaft.in1")``.
 
         Raises
         ------
         LinkError
-            Unknown element, domain mismatch, two ports of the same side, a port already linked.
+            Unknown element or port (the message lists the elements, or the element's
+            ports), domain mismatch, two ports of the same side, a port already linked.
         """
+        a, b = self._port_ref(a), self._port_ref(b)
         for ref in (a, b):
             if not isinstance(ref, PortRef):
-                raise LinkError(f"graph '{self.name}': connect() takes ports (element.port('name')), got {ref!r}")
+                raise LinkError(f"graph '{self.name}': connect() takes ports (element.port('name') or "
+                                f"'element.port'), got {ref!r}")
             known = self.elements.get(ref.element.name)
             if known is not None and known is not ref.element:
                 raise LinkError(f"graph '{self.name}' already has another element named '{ref.element.name}'")
@@ -113,6 +119,22 @@ class Graph:
         link = Link(a, b)
         self.links.append(link)
         return link
+
+    def _port_ref(self, ref):
+        # "gear.out": the port 'out' of the graph's element 'gear'
+        if not isinstance(ref, str):
+            return ref
+        name, dot, port = ref.rpartition(".")
+        if not dot or not name or not port:
+            raise LinkError(f"graph '{self.name}': port '{ref}': write 'element.port' (e.g. 'gear.out')")
+        el = self.elements.get(name)
+        if el is None:
+            raise LinkError(f"graph '{self.name}': port '{ref}': no element '{name}' in the graph "
+                            f"(elements: {', '.join(self.elements) or 'none'}; add it first)")
+        if port not in el.ports:
+            raise LinkError(f"graph '{self.name}': element '{name}' ({type(el).__name__}) has no port '{port}' "
+                            f"(ports: {', '.join(f'{n} ({p.domain}, {p.side})' for n, p in el.ports.items()) or 'none'})")
+        return PortRef(el, port)
 
     def chain(self, *elements: Element) -> Graph:
         """Add elements and link each one's free ``out`` port to the next one's free ``in`` port."""

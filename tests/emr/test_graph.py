@@ -133,3 +133,25 @@ def test_replace_refuses_an_element_without_the_linked_ports():
                                         r"L0.out → bus.in1 needs electrical out"):
         g.replace("L0", ShaftInertia("J", inertia=1.0))
     assert g["bus"] is bus and "L0" in g.elements
+
+
+def test_connect_takes_element_port_strings():
+    from emr.library import Gearbox, ShaftCoupling, ShaftInertia
+
+    g = emr.Graph("strings")
+    g.add(Gearbox("gear", ratio=2.0), ShaftCoupling("shaft", n_inputs=2), ShaftInertia("J", inertia=0.1))
+    link = g.connect("gear.out", "shaft.in1")
+    assert (str(link.up), str(link.down)) == ("gear.out", "shaft.in1")
+    # either order, and mixed with a port reference, as connect() takes ports
+    back = g.connect(g["J"].port("in"), "shaft.out")
+    assert (str(back.up), str(back.down)) == ("shaft.out", "J.in")
+    with pytest.raises(LinkError, match=r"graph 'strings': element 'shaft' \(ShaftCoupling\) has no port 'in9' "
+                                        r"\(ports: in1 \(rotation, in\), in2 \(rotation, in\), out \(rotation, out\)\)"):
+        g.connect("gear.in", "shaft.in9")
+    with pytest.raises(LinkError, match=r"port 'gearbox.out': no element 'gearbox' in the graph "
+                                        r"\(elements: gear, shaft, J; add it first\)"):
+        g.connect("gearbox.out", "shaft.in2")
+    with pytest.raises(LinkError, match=r"port 'gear': write 'element.port'"):
+        g.connect("gear", "shaft.in2")
+    with pytest.raises(LinkError, match="port 'gear.out' is already linked"):
+        g.connect("gear.out", "shaft.in2")
