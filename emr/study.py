@@ -21,7 +21,17 @@ the metric of a two-axis grid reshapes to ``(len(axis 1), len(axis 2))``)::
     # (40, 0), (40, 1e-4), (40, 2e-4), (60, 0), (60, 1e-4), (60, 2e-4)
 
 An axis ``"inputs"`` takes a dict ``{label: inputs}`` (one entry per cycle), its label
-becoming the coordinate.
+becoming the coordinate.  A *zipped* axis moves several keys together: its key is a
+tuple of keys and each of its values a tuple of as many values::
+
+    Study.grid({("chassis.mass", "road.mass"): [(1200, 1200), (1500, 1500)], "chop.m": [0.5, 0.6]})
+    # 2 × 2 cases: the two masses always equal
+
+**Ties.**  ``Study(..., tie={"chassis.mass": ["road.mass"]})`` makes parameters that
+stand for one physical quantity move together: in every case each follower takes the
+leader's value (the case's, or the graph's where the case leaves the leader alone), and
+the followers appear among the case's parameters and coordinates.  A case that sets a
+follower to another value than its leader's is an error, as is a tie naming no parameter.
 
 **What comes back.**  Each case returns what was asked: `metrics` (`emr.metrics`:
 callables ``f(result) -> float`` or registered names, computed where the case ran) and
@@ -145,10 +155,15 @@ def grid(axes: Mapping[str, Sequence]) -> list[Case]:
     StudyError
         No axis, or an axis without values.
 
+    A zipped axis, keyed by a tuple of keys, takes tuples of as many values: its keys
+    move together over the one axis.
+
     Examples
     --------
     >>> [c.params for c in grid({"a.x": [1, 2], "b.y": [10, 20]})]
     [{'a.x': 1, 'b.y': 10}, {'a.x': 1, 'b.y': 20}, {'a.x': 2, 'b.y': 10}, {'a.x': 2, 'b.y': 20}]
+    >>> [c.params for c in grid({("a.x", "b.x"): [(1, 1), (2, 2)]})]
+    [{'a.x': 1, 'b.x': 1}, {'a.x': 2, 'b.x': 2}]
     """
     if not axes:
         raise StudyError("empty grid: give at least one axis {key: [values]}")
@@ -161,6 +176,13 @@ def grid(axes: Mapping[str, Sequence]) -> list[Case]:
         vals = list(vals)
         if not vals:
             raise StudyError(f"empty grid: axis '{key}' has no values")
+        if isinstance(key, tuple):
+            if "inputs" in key or len(key) < 2:
+                raise StudyError(f"grid axis {key!r}: a zipped axis takes two keys or more, 'inputs' not among them")
+            for v in vals:
+                if not isinstance(v, (tuple, list)) or len(v) != len(key):
+                    raise StudyError(f"zipped grid axis {key!r}: value {v!r} is not a tuple of {len(key)} "
+                                     "values, one per key")
         keys.append(key)
         values.append(vals)
     cases = []
@@ -169,6 +191,8 @@ def grid(axes: Mapping[str, Sequence]) -> list[Case]:
         for key, val in zip(keys, combo):
             if key == "inputs":
                 spec["label"], spec["inputs"] = val[1], val[2]
+            elif isinstance(key, tuple):
+                spec.update(zip(key, val))
             else:
                 spec[key] = val
         cases.append(Case.of(spec))
@@ -289,6 +313,28 @@ def _variant(base, plan: _Plan, params: Mapping[str, Any]):
     return g.compile(**plan.compile_options)
 
 
+def _ties(graph, tie) -> dict[str, list[str]]:
+    # {leader: [followers]}: a follower has one leader, a leader follows no one
+    if not tie:
+        return {}
+    if not isinstance(tie, Mapping):
+        raise StudyError(f"study of graph '{graph.name}': tie takes {{'element.parameter': ['element.parameter', "
+                         f"...]}}, not {tie!r}")
+    out: dict[str, list[str]] = {}
+    seen: dict[str, str] = {}
+    for lead, followers in tie.items():
+        followers = [followers] if isinstance(followers, str) else list(followers)
+        for f in followers:
+            if f == lead or f in seen or f in tie:
+                why = ("to itself" if f == lead else f"to '{seen[f]}' already" if f in seen else
+                       "while it leads a tie of its own")
+                raise StudyError(f"study of graph '{graph.name}': tie of '{f}' {why}: a parameter follows one "
+                                 "leader, which follows none")
+            seen[f] = lead
+        out[str(lead)] = [str(f) for f in followers]
+    return out
+
+
 def run_case(plan: _Plan, index: int, case: Case) -> Outcome:
     """Run one case of ``plan``; any error is recorded in the outcome, not raised."""
     t0 = time.perf_counter()
@@ -336,6 +382,9 @@ class Study:
         Log interval of the runs (see `Simulation.run`; ``graph.meta["log_dt"]`` by default).
     dt, method : optional
         Step and method for a graph (``graph.meta`` ``dt``/``method``, else 1e-4 s Euler).
+    tie : mapping, optional
+        ``{"leader": ["follower", ...]}``, parameters ``element.parameter`` that move
+        together: in every case each follower takes its leader's value (module docstring).
     **compile_options
         Other options of `Graph.compile` (``audit``, ``engine``, ...).
 
@@ -343,13 +392,14 @@ class Study:
     ------
     StudyError, ParameterError, InputError, MetricError
         No case; a key naming no element, parameter, state or input; an unknown metric or
-        column — before anything runs.
+        column; a tie naming no parameter, a parameter tied twice, a case setting a
+        follower apart from its leader — before anything runs.
     """
 
     def __init__(self, model, cases: Iterable, *, inputs: Mapping | None = None, t_end: float | None = None,
                  initial: Mapping | None = None, metrics: Sequence = (), columns: Sequence[str] = (),
                  log_dt: float | None = None, log_every: int | None = None, dt: float | None = None,
-                 method: str | None = None, **compile_options):
+                 method: str | None = None, tie: Mapping[str, Sequence[str]] | None = None, **compile_options):
         from .graph import Graph
 
         self._sim = None
@@ -379,7 +429,10 @@ class Study:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise StudyError(f"study of graph '{graph.name}': metric(s) {', '.join(dup)} given twice")
-        self._check_keys(inputs, dict(initial or {}), list(columns))
+        self.tie = _ties(graph, tie)
+        self._check_keys(inputs, dict(initial or {}), list(columns),
+                         [k for lead, fs in self.tie.items() for k in (lead, *fs)])
+        self.cases = [self._tied(i, c) for i, c in enumerate(self.cases)]
         if log_dt is None and log_every is None:
             log_dt = graph.meta.get("log_dt")
         log = {"log_dt": log_dt, "log_every": log_every}
@@ -388,20 +441,40 @@ class Study:
     grid = staticmethod(grid)
 
     # --- checks before anything runs ------------------------------------------------
-    def _check_keys(self, inputs, initial, columns) -> None:
+    def _tied(self, index: int, case: Case) -> Case:
+        # the followers take the leader's value: the case's, or the graph's
+        if not self.tie:
+            return case
+        params = dict(case.params)
+        for lead, followers in self.tie.items():
+            el, _, name = lead.partition(".")
+            value = params.get(lead, getattr(self.graph[el].params, name))
+            for f in followers:
+                if f in params and params[f] != value:
+                    raise StudyError(f"study of graph '{self.graph.name}': case {index} sets '{f}' = {params[f]!r}, "
+                                     f"but it is tied to '{lead}' = {value!r} (tie={{{lead!r}: [...]}}): "
+                                     "drop the follower from the case or the tie")
+                fel, _, fname = f.partition(".")
+                if f in params or lead in params or getattr(self.graph[fel].params, fname) != value:
+                    params[f] = value
+        return Case(params, case.initial, case.inputs, case.t_end, case.label)
+
+    def _check_keys(self, inputs, initial, columns, tied=()) -> None:
         g = self.graph
         vg = g.variables()
         states = set(vg.states()) | {q for q, v in vg.vars.items() if v.role == "discrete"}
         known_inputs = set(vg.inputs())
         problems = []
-        for key in sorted({k for c in self.cases for k in c.params}):
+        in_cases = {k for c in self.cases for k in c.params}
+        for key in _ordered([*sorted(in_cases), *tied]):
             el, _, name = key.partition(".")
+            where = "" if key in in_cases else "tie "
             if el not in g.elements or not name:
-                problems.append(f"'{key}': no element '{el}' in graph '{g.name}' (give 'element.parameter')")
+                problems.append(f"{where}'{key}': no element '{el}' in graph '{g.name}' (give 'element.parameter')")
                 continue
             fields = type(g[el].params).model_fields
             if name not in fields:
-                problems.append(f"'{key}': element '{el}' ({type(g[el]).__name__}) has no parameter '{name}' "
+                problems.append(f"{where}'{key}': element '{el}' ({type(g[el]).__name__}) has no parameter '{name}' "
                                 f"(parameters: {', '.join(fields) or 'none'})")
         for key in sorted({k for c in self.cases for k in c.initial} | set(initial)):
             if vg.alias.get(key) not in states:

@@ -227,3 +227,63 @@ def test_a_plan_with_derived_control_unpickles_in_a_fresh_process(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == str(len(g.elements))
+
+
+def test_tied_parameters_take_the_leaders_value_in_every_case(sim):
+    g = ev_demo()
+    tie = {"chassis.mass": ["road.mass"]}
+    study = Study(sim, grid({"chassis.mass": [1000.0, 2000.0], "chop.efficiency": [0.9, 0.95]}), t_end=0.5,
+                  tie=tie, metrics=["final:chassis.v", "final:road.F"])
+    assert [dict(c.params) for c in study.cases] == [
+        {"chassis.mass": m, "chop.efficiency": e, "road.mass": m} for m in (1000.0, 2000.0) for e in (0.9, 0.95)]
+    out = study.run("serial", progress=False)
+    assert not out.errors
+    table = out.metrics
+    np.testing.assert_array_equal(table["road.mass"], table["chassis.mass"])
+    # the road's rolling resistance follows the mass: f m g at the same speed, so the same
+    # case run untied (the road keeps 1500 kg) ends at another speed and another road force
+    untied = Study(sim, [{"chassis.mass": 1000.0, "chop.efficiency": 0.9}], t_end=0.5,
+                   metrics=["final:chassis.v", "final:road.F"]).run("serial", progress=False).metrics
+    tied = table.iloc[0]
+    assert untied["final:chassis.v"][0] != tied["final:chassis.v"]
+    res = ev_demo().compile(dt=1e-3, method="euler")
+    direct = res.with_params({"chassis.mass": 1000.0, "chop.efficiency": 0.9, "road.mass": 1000.0}).run(
+        0.5, g.meta["inputs"])
+    assert tied["final:chassis.v"] == direct.final("chassis.v")
+    assert tied["final:road.F"] == direct.final("road.F")
+    # the rolling force, f m g plus the drag at that speed, carries the tied mass
+    v = direct.final("chassis.v")
+    rho = type(g["road"].params).model_fields["air_density"].default
+    assert direct.final("road.F") == pytest.approx(0.01 * 1000.0 * 9.81 + 0.5 * rho * 0.3 * 2.2 * v * v, rel=1e-3)
+
+
+def test_a_leader_the_cases_leave_alone_still_sets_its_followers(sim):
+    study = Study(sim, [{"chop.efficiency": 0.9}], t_end=0.1, tie={"chassis.mass": "road.mass"})
+    assert dict(study.cases[0].params) == {"chop.efficiency": 0.9}  # 1500 kg both already
+    base = ev_demo()
+    base.replace("road", base["road"].with_params(mass=900.0))
+    study = Study(base, [{"chop.efficiency": 0.9}], t_end=0.1, dt=1e-3, tie={"chassis.mass": "road.mass"})
+    assert dict(study.cases[0].params) == {"chop.efficiency": 0.9, "road.mass": 1500.0}
+
+
+def test_zipped_axis_moves_its_keys_together(sim):
+    cases = grid({("chassis.mass", "road.mass"): [(1000.0, 1000.0), (2000.0, 2000.0)], "chop.efficiency": [0.9, 0.95]})
+    assert [dict(c.params) for c in cases] == [
+        {"chassis.mass": m, "road.mass": m, "chop.efficiency": e} for m in (1000.0, 2000.0) for e in (0.9, 0.95)]
+    with pytest.raises(StudyError, match=r"zipped grid axis \('chassis.mass', 'road.mass'\): value 1000.0 is not "
+                                         r"a tuple of 2 values"):
+        grid({("chassis.mass", "road.mass"): [1000.0]})
+    with pytest.raises(StudyError, match="a zipped axis takes two keys or more"):
+        grid({("chassis.mass",): [(1.0,)]})
+
+
+def test_a_bad_tie_is_an_error_naming_it(sim):
+    with pytest.raises(StudyError) as err:
+        Study(sim, [{"chassis.mass": 1000.0}], t_end=0.1, tie={"chassis.mass": ["road.mas", "rod.mass"]})
+    text = str(err.value)
+    assert "tie 'road.mas': element 'road' (RoadLoad) has no parameter 'mas' (parameters: mass," in text
+    assert "tie 'rod.mass': no element 'rod' in graph 'ev-demo'" in text
+    with pytest.raises(StudyError, match="case 0 sets 'road.mass' = 900.0, but it is tied to 'chassis.mass' = 1000.0"):
+        Study(sim, [{"chassis.mass": 1000.0, "road.mass": 900.0}], t_end=0.1, tie={"chassis.mass": ["road.mass"]})
+    with pytest.raises(StudyError, match="tie of 'road.mass' to 'chassis.mass' already"):
+        Study(sim, [{}], t_end=0.1, tie={"chassis.mass": ["road.mass"], "wheel.radius": ["road.mass"]})
