@@ -30,6 +30,15 @@ FEED = "bad signal feed"
 MISMATCH = "domain mismatch"
 PARAMS = "inconsistent parameters"
 
+#: Library accumulations named in the fixes, by (domain, what the accumulation imposes).
+STORES = {("electrical", FLOW): "an Inductor", ("electrical", EFFORT): "a Capacitor",
+          ("rotation", FLOW): "a ShaftInertia", ("translation", FLOW): "a Chassis",
+          ("thermal", EFFORT): "a ThermalCapacity"}
+#: Library sources named in the fixes, by (domain, what the source imposes).
+SOURCES = {("electrical", EFFORT): "VoltageSource", ("electrical", FLOW): "CurrentSource",
+           ("rotation", EFFORT): "TorqueSource", ("rotation", FLOW): "SpeedSource",
+           ("translation", EFFORT): "ForceSource", ("thermal", FLOW): "HeatSource"}
+
 
 @dataclass
 class Problem:
@@ -70,13 +79,16 @@ def find_problems(graph) -> list[Problem]:
             if graph.link_of(PortRef(el, pname)) is None:
                 port = el.ports[pname]
                 problems.append(Problem(UNCONNECTED, f"port '{el.name}.{pname}' ({port.domain}, {port.side}) "
-                                        "is not linked", [el.name], [f"{el.name}.{pname}"]))
+                                        f"is not linked; fix: link it (g.connect('{el.name}.{pname}', "
+                                        f"'other.{'in' if port.side == 'out' else 'out'}')), end the chain there "
+                                        "with a source, or remove the element", [el.name], [f"{el.name}.{pname}"]))
     for ln in graph.links:
         a, b = ln.up, ln.down
         if a.spec.domain != b.spec.domain or a.spec.side == b.spec.side:
             # connect() refuses these; a link list edited by hand can still hold one
             problems.append(Problem(MISMATCH, f"link {ln} joins port '{a}' ({a.spec.domain}, {a.spec.side}) and "
-                                    f"port '{b}' ({b.spec.domain}, {b.spec.side})",
+                                    f"port '{b}' ({b.spec.domain}, {b.spec.side}); fix: link ports of one domain "
+                                    "and an 'out' to an 'in', through a conversion between domains",
                                     [a.element.name, b.element.name], [str(a), str(b)]))
             continue
         if a.spec.imposes != b.spec.imposes:
@@ -93,31 +105,114 @@ def find_problems(graph) -> list[Problem]:
             problems.append(Problem(
                 CONFLICT,
                 f"accumulations '{up.element}' and '{down.element}' both impose {q.symbol} [{q.unit}] "
-                f"through the chain {chain} (link {ln}); resolve by permutation/merging "
-                "(Graph.resolve_conflicts)",
+                f"through the chain {chain} (link {ln}); fix: {conflict_fix(graph, up, down, kind, a.spec.domain)}",
                 [up.element, down.element], [str(a), str(b)], [va, vb]))
             continue
         problems.append(Problem(DOUBLE, f"{kind} {q.symbol} [{q.unit}] of link {ln} is imposed by both "
-                                f"'{va}' and '{vb}'", [a.element.name, b.element.name], [str(a), str(b)], [va, vb]))
+                                f"'{va}' and '{vb}'; fix: {double_fix(ln)}",
+                                [a.element.name, b.element.name], [str(a), str(b)], [va, vb]))
         ra, rb = f"{a.element.name}.{a.spec.received}", f"{b.element.name}.{b.spec.received}"
         problems.append(Problem(NONE, f"{other} {qo.symbol} [{qo.unit}] of link {ln} is imposed by no side "
-                                f"('{ra}' and '{rb}' both expect it)", [a.element.name, b.element.name],
-                                [str(a), str(b)], [ra, rb]))
+                                f"('{ra}' and '{rb}' both expect it): the same fix as for its {kind} imposed twice",
+                                [a.element.name, b.element.name], [str(a), str(b)], [ra, rb]))
     for el in graph.elements.values():
         for message, names in el.graph_problems(graph):
             problems.append(Problem(PARAMS, message, list(names)))
     vg = graph.variables()
     for target, source in graph.feeds.items():
         if source not in vg.alias:
-            problems.append(Problem(FEED, f"input '{target}' reads '{source}', which is no variable of the graph",
+            problems.append(Problem(FEED, f"input '{target}' reads '{source}', which is no variable of the graph; "
+                                    f"fix: feed it a variable of the graph (g.feed('{target}', 'element.variable')) "
+                                    "or add the element that computes it",
                                     [target.split(".")[0]], [], [target, source]))
     # a doubly imposed link leaves its received variables unaliased, so they form no false cycle:
     # loops elsewhere are still reported in the same error
     for loop in vg.algebraic_loops():
         els = sorted({v.split(".")[0] for v in loop})
         problems.append(Problem(LOOP, " → ".join(loop) + " (no integration breaks it; elements "
-                                + ", ".join(els) + ")", els, [], loop))
+                                + ", ".join(els) + "); fix: put an accumulation on the loop (an inductor or "
+                                "a capacitor between two of its elements: its state breaks the cycle)", els, [], loop))
     return problems
+
+
+def _store(domain, imposes: str) -> str:
+    # an accumulation that imposes ``imposes``: the library's, or said in words
+    q = domain.effort if imposes == EFFORT else domain.flow
+    return STORES.get((domain.name, imposes), f"an accumulation that imposes {q.symbol} [{q.unit}]")
+
+
+def _source(domain, imposes: str) -> str:
+    q = domain.effort if imposes == EFFORT else domain.flow
+    name = SOURCES.get((domain.name, imposes))
+    return f"a source that imposes {q.symbol}" + (f" ({name})" if name else "")
+
+
+def double_fix(link) -> str:
+    """What to change where both sides of ``link`` impose the same variable (no conflict of
+    association: at most one side is an accumulation).
+
+    One side must receive what the other imposes.  An accumulation that imposes the other
+    variable of the pair, put between the two, receives the variable from both (a voltage
+    source and a capacitor both impose :math:`u`: an inductor between them receives both
+    voltages and imposes the current, :math:`L\\,di/dt = u_{src} - u_C - R\\,i`); or one of
+    the two becomes an element of the other causality.
+
+    Examples
+    --------
+    >>> import emr
+    >>> from emr.library import Capacitor, ResistiveLoad, VoltageSource
+    >>> g = emr.Graph("vc").chain(VoltageSource("bat", voltage=10.0, resistance=0.1),
+    ...                           Capacitor("C", capacitance=1e-3), ResistiveLoad("R", resistance=2.0))
+    >>> print(double_fix(g.links[0]))
+    put an Inductor between 'bat' and 'C' (it receives u from both and imposes i; its series resistance can take the source's 0.1 Ω), or make 'bat' a source that imposes i (CurrentSource)
+    """
+    a, b = link.up, link.down
+    d = a.spec.domain
+    kind = a.spec.imposes
+    other = FLOW if kind == EFFORT else EFFORT
+    q, qo = (d.effort, d.flow) if kind == EFFORT else (d.flow, d.effort)
+    ea, eb = a.element, b.element
+    between = f"put {_store(d, other)} between '{ea.name}' and '{eb.name}' (it receives {q.symbol} from both " \
+              f"and imposes {qo.symbol}"
+    kinds = {ea.kind, eb.kind}
+    if kinds == {"source", ACCUMULATION}:
+        src = ea if ea.kind == "source" else eb
+        r = getattr(src.params, "resistance", 0.0) if "resistance" in type(src.params).model_fields else 0.0
+        # a resistance inside the source does not change what it imposes (u = E - R i is
+        # still a voltage): it can move into the inductor put between, as its series resistance
+        carry = f"; its series resistance can take the source's {r:g} Ω" if r and other == FLOW \
+            and d.name == "electrical" else ""
+        return f"{between}{carry}), or make '{src.name}' {_source(d, other)}"
+    if kinds == {"source"}:
+        return f"{between}), or replace one of them by {_source(d, other)}"
+    rigid = [e for e in (ea, eb) if e.kind in (CONVERSION_MONO, CONVERSION_MULTI, COUPLING_MONO, COUPLING_MULTI)]
+    if rigid:
+        names = " and ".join(f"'{e.name}' ({type(e).__name__})" for e in rigid)
+        return (f"{names} has no causal form that receives {q.symbol} here (its other links decide its "
+                f"causality): {between}), or change what the elements beyond it impose")
+    return f"{between}), or give one side an element that imposes {qo.symbol}"
+
+
+def conflict_fix(graph, up: Tie, down: Tie, imposes: str, domain) -> str:
+    """What to change for a conflict of association between the accumulations ``up`` and
+    ``down`` that both impose ``imposes`` (`emr.conflicts`).
+
+    Either they are merged into one equivalent accumulation (``Graph.resolve_conflicts()``:
+    :math:`c_{eq} = c_B + c_A k^2`, when both declare a coefficient and the tie a constant
+    ratio), or an accumulation imposing the other variable of the pair goes between them
+    (two inductors in series: a capacitor between them), so that each keeps its own state.
+    """
+    from .conflicts import merge_obstacle
+
+    other = FLOW if imposes == EFFORT else EFFORT
+    q = domain.effort if imposes == EFFORT else domain.flow
+    between = (f"put {_store(domain, other)} between '{up.element}' and '{down.element}' so that each imposes "
+               f"its own {q.symbol}")
+    obstacle = merge_obstacle(graph, up, down)
+    if obstacle is None:
+        return (f"merge them into one equivalent accumulation (Graph.resolve_conflicts() does it, keeping their "
+                f"stored energy), or {between}")
+    return f"Graph.resolve_conflicts() cannot merge them ({obstacle}): merge them by hand, or {between}"
 
 
 def report(graph) -> str:

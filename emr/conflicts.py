@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .check import CONFLICT, Problem, association_conflict
+from .check import CONFLICT, DOUBLE, Problem, association_conflict, conflict_fix
 from .errors import CausalityError
 from .registry import register
 
@@ -64,7 +64,11 @@ def resolve_conflicts(graph):
     ------
     CausalityError
         A conflict whose accumulations declare no ``coefficient``, or whose tie has no
-        constant ratio (a conversion without ``tie_gain``).
+        constant ratio (a conversion without ``tie_gain``); and a link both of whose sides
+        impose the same variable with no accumulation tied on each side (a voltage source
+        straight onto a capacitor), which no merging resolves: the message names the
+        elements, says what it merged before, and how to fix the link.  Raised rather than
+        warned: the graph returned would fail its check anyway, further from the cause.
     """
     g = graph.copy()
     merges: list[Merge] = []
@@ -76,6 +80,12 @@ def resolve_conflicts(graph):
                 if found:
                     break
         if not found:
+            left = [p for p in g.problems() if p.kind == DOUBLE]
+            if left:
+                done = f" (after {'; '.join(map(str, merges))})" if merges else ""
+                raise CausalityError(g.name, [Problem(
+                    p.kind, f"Graph.resolve_conflicts() merges tied accumulations only and cannot resolve "
+                    f"this{done}: {p.message}", p.elements, p.ports, p.variables) for p in left])
             return g, merges
         up, down = found
         merges.append(_merge(g, up, down))
@@ -83,39 +93,61 @@ def resolve_conflicts(graph):
     raise CausalityError(g.name, problems)
 
 
-def _merge(g, up, down) -> Merge:
-    chain = tuple(list(reversed(up.chain)) + down.chain)
+def _roles(up, down):
     # the accumulation removed is the one at the doubly imposed link: its neighbour then
     # joins the element across that link, whose causality fits (it imposes what the removed
     # accumulation imposed).  One behind a conversion would leave that conversion facing
     # a neighbour that imposes the same variable as itself.
     if len(up.chain) == 1:
-        rem, keep = up, down
-    elif len(down.chain) == 1:
-        rem, keep = down, up
-    else:
-        raise CausalityError(g.name, [Problem(
-            CONFLICT, f"'{up.element}' and '{down.element}' both sit behind conversions ({' – '.join(chain)}): "
-            "merging one would need the causality of a conversion reversed; merge them by hand",
-            [up.element, down.element])])
+        return up, down
+    if len(down.chain) == 1:
+        return down, up
+    return None
+
+
+def merge_obstacle(g, up, down) -> str | None:
+    """Why the merging rule cannot merge the tied accumulations ``up`` and ``down``, or None.
+
+    The rule needs one of them at the doubly imposed link, a storage coefficient on both,
+    a constant ratio along the tie, and a damping parameter on the kept one to carry the
+    removed one's damping.
+    """
+    chain = tuple(list(reversed(up.chain)) + down.chain)
+    roles = _roles(up, down)
+    if roles is None:
+        return (f"'{up.element}' and '{down.element}' both sit behind conversions ({' – '.join(chain)}): "
+                "merging one would need the causality of a conversion reversed")
+    rem, keep = roles
     a, b = g.element(rem.element), g.element(keep.element)
     for el in (a, b):
         if el.coefficient is None:
-            raise CausalityError(g.name, [Problem(CONFLICT, f"'{el.name}' ({type(el).__name__}) declares no storage "
-                                                  "coefficient: it cannot be merged", [a.name, b.name])])
+            return f"'{el.name}' ({type(el).__name__}) declares no storage coefficient"
     if rem.gain is None or keep.gain is None or rem.gain == 0 or keep.gain == 0:
-        raise CausalityError(g.name, [Problem(CONFLICT, f"the tie between '{up.element}' and '{down.element}' has "
-                                              "no constant ratio (a conversion declares no tie_gain): merge them "
-                                              "by hand", [up.element, down.element])])
+        return (f"the tie between '{up.element}' and '{down.element}' has no constant ratio (a conversion "
+                "declares no tie_gain)")
+    da = getattr(a.params, a.damping) if a.damping else 0.0
+    if da and not b.damping:
+        return (f"'{a.name}' has damping {a.damping} = {da:g} but '{b.name}' ({type(b).__name__}) declares "
+                "no damping parameter to carry it")
+    return None
+
+
+def _merge(g, up, down) -> Merge:
+    chain = tuple(list(reversed(up.chain)) + down.chain)
+    obstacle = merge_obstacle(g, up, down)
+    if obstacle is not None:
+        domain = up.port.spec.domain
+        kind = up.port.spec.imposes
+        raise CausalityError(g.name, [Problem(
+            CONFLICT, f"{obstacle}: {conflict_fix(g, up, down, kind, domain).split(': ', 1)[1]}",
+            [up.element, down.element])])
+    rem, keep = _roles(up, down)
+    a, b = g.element(rem.element), g.element(keep.element)
     # the link variable is y = g_A x_A = g_B x_B, so x_A = k x_B
     k = keep.gain / rem.gain
     ca = getattr(a.params, a.coefficient)
     cb = getattr(b.params, b.coefficient)
     da = getattr(a.params, a.damping) if a.damping else 0.0
-    if da and not b.damping:
-        raise CausalityError(g.name, [Problem(
-            CONFLICT, f"'{a.name}' has damping {a.damping} = {da:g} but '{b.name}' ({type(b).__name__}) declares "
-            "no damping parameter to carry it: merge them by hand", [a.name, b.name])])
     changes = {b.coefficient: cb + ca * k * k}
     if da:
         changes[b.damping] = getattr(b.params, b.damping) + da * k * k

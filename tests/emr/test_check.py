@@ -161,4 +161,5 @@ def test_a_hand_edited_link_across_domains_is_reported():
     g.links.append(Link(g["L"].port("out"), J.port("in")))
     problems = [p for p in g.problems() if p.kind == MISMATCH]
     assert [str(p) for p in problems] == ["domain mismatch: link L.out → J.in joins port 'L.out' (electrical, out) "
-                                          "and port 'J.in' (rotation, in)"]
+                                          "and port 'J.in' (rotation, in); fix: link ports of one domain and an "
+                                          "'out' to an 'in', through a conversion between domains"]

@@ -298,3 +298,116 @@ def test_two_driven_wheels_on_one_chassis_merge_both_inertias():
     res = run(resolved, 0.1, 2e-4)
     assert res.final("ch.v") > 0.1 and res.final("L1.i") == pytest.approx(res.final("L2.i"), rel=1e-12)
     assert res.energy_audit().max_relative_error < 1e-8  # RK4 at dt = 2e-4 s (measured 1.2e-9)
+
+
+# --- every causality problem says what to change -------------------------------------------
+def _message(g, kind):
+    (p,) = [p for p in g.problems() if p.kind == kind]
+    return p.message
+
+
+def test_a_conflict_of_association_says_merge_or_put_the_other_storage_between():
+    from emr.check import CONFLICT
+
+    series = emr.Graph("series-L").chain(VoltageSource("bat", voltage=10.0), Inductor("L1", inductance=1e-3),
+                                         Inductor("L2", inductance=1e-3), ResistiveLoad("R", resistance=2.0))
+    assert _message(series, CONFLICT).endswith(
+        "fix: merge them into one equivalent accumulation (Graph.resolve_conflicts() does it, keeping their stored "
+        "energy), or put a Capacitor between 'L1' and 'L2' so that each imposes its own i")
+    # two capacitors on a bus: an inductor between one of them and the bus
+    assert "or put an Inductor between 'C1' and 'C2' so that each imposes its own u" in _message(
+        parallel_capacitors(), CONFLICT)
+    # an inertia tied to the chassis through gearbox and wheel: merged, or a Chassis/ShaftInertia
+    # cannot go between (both impose a speed): an accumulation imposing the torque does
+    assert "or put an accumulation that imposes T [N·m] between 'J' and 'ch'" in _message(shaft_chain(), CONFLICT)
+
+
+def test_a_conflict_the_rule_cannot_merge_says_why_and_the_other_fix():
+    from emr.check import CONFLICT
+
+    g = emr.Graph("no-ratio")
+    g.chain(VoltageSource("bat", voltage=1.0), Inductor("L", inductance=1.0), DCMachine("mot", k=1.0),
+            ShaftInertia("J1", inertia=1.0), Coupler("c"), ShaftInertia("J2", inertia=1.0),
+            emr.library.TorqueLoad("load"))
+    assert _message(g, CONFLICT).endswith(
+        "fix: Graph.resolve_conflicts() cannot merge them (the tie between 'J1' and 'J2' has no constant ratio (a "
+        "conversion declares no tie_gain)): merge them by hand, or put an accumulation that imposes T [N·m] between "
+        "'J1' and 'J2' so that each imposes its own Ω")
+    with pytest.raises(CausalityError, match=r"no constant ratio \(a conversion declares no tie_gain\): merge them "
+                                             r"by hand, or put an accumulation that imposes T \[N·m\] between 'J1' "
+                                             r"and 'J2'"):
+        g.resolve_conflicts()
+
+
+def test_a_source_straight_onto_a_capacitor_says_put_an_inductor_between():
+    from emr.check import DOUBLE, NONE
+
+    g = emr.Graph("vc").chain(VoltageSource("bat", voltage=10.0, resistance=0.1), Capacitor("C", capacitance=1e-3),
+                              ResistiveLoad("R", resistance=2.0))
+    assert _message(g, DOUBLE) == (
+        "effort u [V] of link bat.out → C.in is imposed by both 'bat.u' and 'C.u'; fix: put an Inductor between "
+        "'bat' and 'C' (it receives u from both and imposes i; its series resistance can take the source's 0.1 Ω), "
+        "or make 'bat' a source that imposes i (CurrentSource)")
+    assert _message(g, NONE).endswith("both expect it): the same fix as for its effort imposed twice")
+    # the fix works: the inductor between them, carrying the source's resistance
+    fixed = emr.Graph("vLc").chain(VoltageSource("bat", voltage=10.0), Inductor("L", inductance=1e-3, resistance=0.1),
+                                   Capacitor("C", capacitance=1e-3), ResistiveLoad("R", resistance=2.0))
+    assert fixed.problems() == []
+    # the dual: a current source onto an inductor
+    g = emr.Graph("iL").chain(CurrentSource("s", current=1.0), Inductor("L", inductance=1e-3),
+                              ResistiveLoad("R", resistance=2.0))
+    assert _message(g, DOUBLE).endswith("fix: put a Capacitor between 's' and 'L' (it receives i from both and "
+                                        "imposes u), or make 's' a source that imposes u (VoltageSource)")
+
+
+def test_two_sources_and_a_conversion_without_a_fitting_form_say_what_to_change():
+    from emr.check import DOUBLE
+    from emr.library import Chopper, VoltageSink
+
+    g = emr.Graph("vv").chain(VoltageSource("s", voltage=1.0), VoltageSink("k", voltage=1.0))
+    assert _message(g, DOUBLE).endswith("fix: put an Inductor between 's' and 'k' (it receives u from both and "
+                                        "imposes i), or replace one of them by a source that imposes i "
+                                        "(CurrentSource)")
+    g = emr.Graph("vcv").chain(VoltageSource("s", voltage=1.0), Chopper("ch"), VoltageSink("k", voltage=1.0))
+    assert _message(g, DOUBLE).endswith("fix: 'ch' (Chopper) has no causal form that receives u here (its other "
+                                        "links decide its causality): put an Inductor between 's' and 'ch' (it "
+                                        "receives u from both and imposes i), or change what the elements beyond "
+                                        "it impose")
+
+
+def test_resolve_conflicts_raises_on_what_merging_cannot_resolve():
+    g = emr.Graph("vc").chain(VoltageSource("bat", voltage=10.0, resistance=0.1), Capacitor("C", capacitance=1e-3),
+                              ResistiveLoad("R", resistance=2.0))
+    with pytest.raises(CausalityError) as err:
+        g.resolve_conflicts()
+    (p,) = err.value.problems
+    assert p.elements == ["bat", "C"]
+    assert str(p).startswith("imposed by both sides: Graph.resolve_conflicts() merges tied accumulations only and "
+                             "cannot resolve this: effort u [V] of link bat.out → C.in is imposed by both")
+    assert "fix: put an Inductor between 'bat' and 'C'" in str(p)
+    # merges done first are named: two capacitors merged, then the source straight onto the bus
+    both = emr.Graph("vCC")
+    bus = DCBus("bus", n_inputs=2)
+    both.chain(VoltageSource("bat", voltage=10.0), bus)
+    both.chain(CurrentSource("I", current=1.0), Capacitor("C1", capacitance=1e-3), bus)
+    both.chain(bus, Capacitor("C2", capacitance=1e-3), ResistiveLoad("R", resistance=2.0))
+    with pytest.raises(CausalityError, match=r"cannot resolve this \(after merged 'C1' into 'C2'"):
+        both.resolve_conflicts()
+    # a valid graph still resolves to itself, with nothing merged
+    ok, merges = shaft_chain(shaft=False).resolve_conflicts()
+    assert merges == [] and ok.problems() == []
+
+
+def test_the_other_problems_say_their_fix_too():
+    from emr.check import FEED, LOOP, UNCONNECTED
+
+    g = emr.Graph("open").chain(VoltageSource("bat", voltage=1.0), Inductor("L", inductance=1.0))
+    assert _message(g, UNCONNECTED).endswith("is not linked; fix: link it (g.connect('L.out', 'other.in')), end "
+                                             "the chain there with a source, or remove the element")
+    loop = emr.Graph("loop").chain(VoltageSource("bat", voltage=10.0, resistance=0.5),
+                                   ResistiveLoad("load", resistance=2.0))
+    assert _message(loop, LOOP).endswith("fix: put an accumulation on the loop (an inductor or a capacitor between "
+                                         "two of its elements: its state breaks the cycle)")
+    fed = shaft_chain()
+    fed.feeds["road.slope"] = "nowhere.x"
+    assert "fix: feed it a variable of the graph (g.feed('road.slope', 'element.variable'))" in _message(fed, FEED)
