@@ -85,15 +85,19 @@ class SimulationError(EMRError):
         Element owning that variable.
     result : Result or None
         Everything logged up to the stop.
+    stable_dt : float or None
+        For an explicit fixed-step method, its stable step estimated at the last finite
+        logged state (`emr.stability`) [s]; None where it was not estimated.
     """
 
     def __init__(self, message: str, *, t: float, variable: str | None = None,
-                 element: str | None = None, result=None):
+                 element: str | None = None, result=None, stable_dt: float | None = None):
         super().__init__(message)
         self.t = t
         self.variable = variable
         self.element = element
         self.result = result
+        self.stable_dt = stable_dt
 
 
 class ToolNotFoundError(EMRError):

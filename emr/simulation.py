@@ -28,6 +28,7 @@ from .errors import CompileError, EMRError, InputError, ParameterError, Simulati
 from .inputs import pack, to_table
 from .params import build_params
 from .results import Result
+from .stability import REAL_AXIS, estimate, warn_if_unstable
 
 FIXED = ("euler", "rk4", "rosenbrock")
 ADAPTIVE = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
@@ -137,6 +138,18 @@ class Simulation:
         if self.engine == "numba":
             self.cache_hit = self._compile(self.params)
         self.compile_s = time.perf_counter() - t0
+        # an explicit step beyond the stable step of the initial state is said now, not
+        # after a blow-up; without a value for every input it is said at the first run
+        self._step_check = method in REAL_AXIS and layout.nx > 0
+        if self._step_check:
+            try:
+                tables = self.input_tables(None, 0.0, 0.0)
+            except InputError:
+                tables = None
+            if tables is not None:
+                x0, v0 = self.initial_state()
+                warn_if_unstable(self, 0.0, x0, v0, tables, "at its initial state", stacklevel=5)
+                self._step_check = False
 
     # --- compiling --------------------------------------------------------------------
     def _sample_args(self, params) -> dict[str, tuple]:
@@ -236,6 +249,7 @@ class Simulation:
         new = copy.copy(self)
         new.graph = graph
         new.params = tuple(el.params.as_tuple() for el in graph.elements.values())
+        new._step_check = self.method in REAL_AXIS and self.layout.nx > 0  # other values, other modes
         if self.engine == "numba":
             import numba
             if numba.typeof(new.params) != numba.typeof(self.params):
@@ -406,6 +420,10 @@ class Simulation:
         t_start, t_end = float(t_start), float(t_end)
         tables = self.input_tables(inputs, t_start, t_end)
         x, v = self.initial_state(initial)
+        if getattr(self, "_step_check", False):
+            self._step_check = False
+            warn_if_unstable(self, t_start, x, v, tables, f"at the start of its first run (t = {t_start:g} s)",
+                             stacklevel=4)
         if self.method in FIXED:
             return self._run_fixed(t_start, t_end, tables, x, v, log_every, log_dt, progress)
         return self._run_adaptive(t_start, t_end, tables, x, v, log_every, log_dt)
@@ -501,10 +519,26 @@ class Simulation:
         # a full log is handed over as it is: copying 20 000 rows costs more than a short run
         res = Result(self, LOG if row == LOG.shape[0] else LOG[:row].copy(), info)
         if status:
-            self._raise_nonfinite(res, t_last, x, v)
+            self._raise_nonfinite(res, t_last, x, v, tables)
         return res
 
-    def _raise_nonfinite(self, res, t, x, v):
+    def _last_finite_step(self, res, tables):
+        # the stable step at the last logged row whose states and values are all finite
+        # (the blow-up of an unstable step starts well before the overflow)
+        if self.method not in REAL_AXIS:
+            return None
+        n = self.layout.n_total
+        finite = np.all(np.isfinite(res.data), axis=1)
+        rows = np.flatnonzero(finite)
+        if rows.size == 0:
+            return None
+        row = res.data[rows[-1]]
+        try:
+            return estimate(self, float(row[0]), row[1:1 + n], row[1 + n:], tables)
+        except Exception:  # noqa: BLE001 - the error of the run is the one to raise
+            return None
+
+    def _raise_nonfinite(self, res, t, x, v, tables=None):
         lay = self.layout
         bad = [q for i, q in enumerate(lay.states) if not math.isfinite(x[i])]
         name = bad[0] if bad else None
@@ -514,12 +548,14 @@ class Simulation:
         first_v = next((q for j, q in enumerate(lay.values) if not math.isfinite(v[j])), None)
         others = f" (with {', '.join(repr(q) for q in bad[1:4])}{', ...' if len(bad) > 4 else ''})" \
             if len(bad) > 1 else ""
+        step = self._last_finite_step(res, tables) if tables is not None else None
         raise SimulationError(
             f"graph '{self.graph.name}': run stopped at t = {t:.6g} s: state '{name}' of element '{element}' "
             f"became non-finite{others}"
             + (f"; first non-finite variable '{first_v}'" if first_v else "")
+            + (f"; {step.text()}" if step is not None else "")
             + "; the rows computed so far are in error.result",
-            t=t, variable=name, element=element, result=res)
+            t=t, variable=name, element=element, result=res, stable_dt=step.stable_dt if step else None)
 
     def _run_adaptive(self, t0, t_end, tables, x, v, log_every, log_dt):
         from .adaptive import run_adaptive

@@ -287,10 +287,14 @@ def _warm(sim) -> None:
     from .errors import SimulationError
 
     if sim.method in FIXED and sim.engine == "numba":
+        # with zero inputs: not the run whose initial state the step check must look at
+        due, sim._step_check = getattr(sim, "_step_check", False), False
         try:
             sim.run(sim.dt, {q: 0.0 for q in sim.inputs}, log_every=1)
         except SimulationError:
             pass  # compiled all the same
+        finally:
+            sim._step_check = due
 
 
 def _variant(base, plan: _Plan, params: Mapping[str, Any]):

@@ -238,12 +238,13 @@ def test_csv_round_trip(accel, tmp_path):
     res = accel.run(0.1, inputs={"ch.delta": (np.array([0.0, 0.1]), np.array([1.0, 3.0]))}, log_every=10)
     path = res.to_csv(tmp_path / "sub" / "run.csv")
     header = path.read_text().splitlines()[0].split(",")
-    # every column of res.data, in its order: the audit's integrals after the states
+    # every column of res.data, in its order: the audit's integrals after the states; then
+    # the aliases (received variables), so that every name res[...] takes is a column
     assert header[:3] == ["t [s]", "ch.v [m/s]", "E[free.out → ch.in] [J]"] and "ch.delta [m/s²]" in header
     back = np.loadtxt(path, delimiter=",", skiprows=1)
-    cols = [res.names.index(n) for n in res.names]
-    np.testing.assert_array_equal(back, np.column_stack([res[n] for n in res.names]))
-    assert len(cols) == len(header)
+    names = res.names + list(res.aliases)
+    np.testing.assert_array_equal(back, np.column_stack([res[n] for n in names]))
+    assert [h.rpartition(" [")[0] for h in header] == names
     part = res.to_csv(tmp_path / "part.csv", names=["t", "ch.v"])
     np.testing.assert_array_equal(np.loadtxt(part, delimiter=",", skiprows=1)[:, 1], res["ch.v"])
     with pytest.raises(EMRError, match=r"cannot write results to"):
