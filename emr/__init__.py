@@ -18,6 +18,7 @@ from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
 from . import modelfile, registry
 from .registry import register
 from .results import EnergyAudit, Result
+from .stability import StepWarning
 from .study import Case, Study, StudyError
 
 __version__ = "0.1.0"
@@ -28,5 +29,5 @@ __all__ = [
     "Domain", "Quantity", "DOMAINS", "ELECTRICAL", "TRANSLATION", "ROTATION", "HYDRAULIC", "THERMAL",
     "EFFORT", "FLOW", "IN", "OUT", "EMRError", "CausalityError", "CompileError", "DefinitionError",
     "InputError", "LinkError", "ModelLoadError", "ParameterError", "SharedElementError", "SimulationError", "ToolNotFoundError",
-    "modelfile", "registry", "register", "Case", "Study", "StudyError", "Result", "EnergyAudit",
+    "modelfile", "registry", "register", "Case", "Study", "StudyError", "Result", "EnergyAudit", "StepWarning",
 ]
