@@ -202,3 +202,16 @@ def test_compressed_netcdf_and_provenance(res, tmp_path):
 
     import numba
     assert (p["numba"], p["numpy"], p["python"]) == (numba.__version__, np.__version__, platform.python_version())
+
+
+def test_a_battery_straight_onto_a_chopper_is_described_on_its_own_port():
+    # the case of issue 19: the battery's current is imposed by the chopper (mirrored, its
+    # port 'in' faces the battery); the battery has no port 'in', and the text says whose it is
+    from emr.library import Chopper, DCMachine, Inductor, ShaftInertia, TorqueLoad, VoltageSource
+
+    g = emr.Graph("drive").chain(VoltageSource("bat", voltage=48.0), Chopper("chop"), Inductor("L", inductance=1e-3),
+                                 DCMachine("mot", k=0.1), ShaftInertia("J", inertia=0.01), TorqueLoad("load"))
+    res = g.compile(dt=1e-4, method="euler", engine="python").run(0.001, {"chop.m": 0.5})
+    assert res.description("bat.i") == "i received by 'bat' on its port 'out', imposed by 'chop.i_O' " \
+                                       "(i on port 'in' of 'chop')"
+    assert list(g["bat"].ports) == ["out"]
