@@ -11,6 +11,12 @@ its rows, with the compiled right-hand side; they are refused for
 graphs holding a discontinuous relation (``sign()``, a switch on power direction),
 on which scipy's solvers stall — measured on the FCHEV: LSODA reached 15 s of an
 1800 s cycle in a minute — unless ``allow_discontinuous=True``.
+
+Euler and RK4 are stable while :math:`|R(\lambda\,\Delta t)| \le 1` for every eigenvalue of
+the states' Jacobian (`emr.stability`): a run of theirs that turns non-finite says the
+stable step estimated at its last finite logged state, and ``compile()`` (or the first
+run, when some input has no default) warns with a `emr.stability.StepWarning` when the step
+already exceeds it at the initial state.
 """
 from __future__ import annotations
 
