@@ -18,9 +18,11 @@ model itself) set no bound.
 (`emr.codegen._jacobian_source`): forward differences of the generated evaluation
 ``_eval`` with the increment :math:`h_j = \\sqrt{\\epsilon}\\,\\max(|x_j|, 1)`
 (`emr.codegen.JAC_REL_STEP`), the discrete states as they are.  A second set of
-differences, 64 times wider, keeps out the entries that depend on the increment: across
-a switch (``sign``, a power-direction test) the difference quotient grows as
-:math:`1/h`, which is no linear mode.
+differences, over :math:`10^{-4}\,\max(|x_j|, 1)` (`WIDE_REL`), keeps out the entries
+that depend on the increment: across a switch (``sign``, a power-direction test) the
+difference quotient grows as :math:`1/h`, and a slope that holds only within a tiny
+neighbourhood of the state (a fuel cell's activation loss at zero current, a
+logarithm) is left as soon as the run moves: neither is a mode that sets the step.
 
 `Simulation` uses it twice: a run that turns non-finite with ``euler`` or ``rk4``
 estimates the stable step at its last finite logged state and says it in its
@@ -42,8 +44,8 @@ from .inputs import pack
 REAL_AXIS = {"euler": 2.0, "rk4": 2.785293563405282}
 #: Name of each method in the messages.
 NAMES = {"euler": "Euler", "rk4": "RK4"}
-#: Ratio of the second finite-difference increment to the first.
-WIDE = 64.0
+#: Relative increment of the second set of differences, :math:`h'_j = ` it :math:`\max(|x_j|, 1)`.
+WIDE_REL = 1e-4
 
 
 class StepWarning(UserWarning):
@@ -115,8 +117,9 @@ def state_jacobian(sim, t: float, x: np.ndarray, v: np.ndarray, tables) -> np.nd
 
     Forward differences of the plain-Python ``_eval`` (bit for bit the compiled one),
     increments as the Rosenbrock step's (module docstring); an entry whose quotient
-    differs by more than half between the increment and one `WIDE` times larger is left
-    out (set to 0): it crosses a switch.  ``x`` and ``v`` are not modified.
+    differs by more than half between that increment and the wider one of `WIDE_REL` is
+    left out (set to 0): it crosses a switch, or holds only very near the state.  ``x``
+    and ``v`` are not modified.
     """
     from . import jit
 
@@ -137,9 +140,9 @@ def state_jacobian(sim, t: float, x: np.ndarray, v: np.ndarray, tables) -> np.nd
     f0 = f(x.copy())
     J = np.zeros((nx, nx))
     for j in range(nx):
-        h = JAC_REL_STEP * max(abs(x[j]), 1.0)
+        scale = max(abs(x[j]), 1.0)
         cols = []
-        for step in (h, WIDE * h):
+        for step in (JAC_REL_STEP * scale, WIDE_REL * scale):
             xp = x.copy()
             xp[j] += step
             cols.append((f(xp) - f0) / step)
