@@ -161,6 +161,8 @@ class StepEstimate:
     stable_dt: float
     eigenvalue: complex
     t: float
+    #: The state with the largest share of the limiting mode's eigenvector.
+    state: str = ""
 
     @property
     def exceeds(self) -> bool:
@@ -179,7 +181,8 @@ class StepEstimate:
         """``dt = … exceeds Euler's stable step ≈ … s: use dt ≤ … or method=…``."""
         lam = self.eigenvalue
         lam_text = f"{lam.real:.4g}" if abs(lam.imag) <= 1e-12 * abs(lam) else f"{lam.real:.4g} ± {abs(lam.imag):.4g}i"
-        where = f"eigenvalue λ = {lam_text} 1/s of the states' Jacobian at t = {self.t:.6g} s"
+        where = f"eigenvalue λ = {lam_text} 1/s of the states' Jacobian at t = {self.t:.6g} s" + (
+            f", mostly state '{self.state}'" if self.state else "")
         name = NAMES[self.method]
         other = "method='rk4' or 'rosenbrock'" if self.method == "euler" else "method='rosenbrock'"
         if self.exceeds:
@@ -199,10 +202,14 @@ def estimate(sim, t: float, x: np.ndarray, v: np.ndarray, tables) -> StepEstimat
     J = state_jacobian(sim, t, x, v, tables)
     if not np.all(np.isfinite(J)):
         return None
-    found = stable_step(np.linalg.eigvals(J), sim.method)
+    lams, vecs = np.linalg.eig(J)
+    found = stable_step(lams, sim.method)
     if found is None:
         return None
-    return StepEstimate(sim.method, float(sim.dt), found[0], found[1], float(t))
+    # the state the mode lives on names where the stiffness is (an inductor, a capacitor)
+    k = int(np.argmin(np.abs(lams - found[1])))
+    state = sim.layout.states[int(np.argmax(np.abs(vecs[:, k])))]
+    return StepEstimate(sim.method, float(sim.dt), found[0], found[1], float(t), state)
 
 
 def warn_if_unstable(sim, t: float, x, v, tables, when: str, stacklevel: int = 3) -> StepEstimate | None:

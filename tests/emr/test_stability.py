@@ -93,6 +93,7 @@ def test_the_damped_oscillation_of_a_stiff_rlc():
         sim.run(2.0)
     assert info.value.stable_dt == pytest.approx(euler, rel=0.05)
     assert "± " in str(info.value) and "i 1/s of the states' Jacobian" in str(info.value)
+    assert "mostly state 'L.i'" in str(info.value) or "mostly state 'C.u'" in str(info.value)
     # RK4's bound, on the ray of λ: |R(λ h)| = 1 there, and below 1 just inside
     h, z = stable_step(lam, "rk4")
     assert abs(amplification("rk4", z * h)) == pytest.approx(1.0, abs=1e-9)
@@ -102,7 +103,8 @@ def test_the_damped_oscillation_of_a_stiff_rlc():
 def test_compile_warns_when_the_step_exceeds_it_at_the_initial_state():
     with pytest.warns(StepWarning, match=r"graph 'rc' at its initial state: dt = 0.0003 s exceeds Euler's stable "
                                          r"step ≈ 0.0002 s \(eigenvalue λ = -1e\+04 1/s of the states' Jacobian at "
-                                         r"t = 0 s\): use dt ≤ 0.00018 s or method='rk4' or 'rosenbrock'"):
+                                         r"t = 0 s, mostly state 'C.u'\): use dt ≤ 0.00018 s or method='rk4' or "
+                                         r"'rosenbrock'"):
         rc().compile(dt=3e-4, method="euler", engine="python")
     with warnings.catch_warnings():
         warnings.simplefilter("error", StepWarning)
