@@ -163,6 +163,9 @@ class StepEstimate:
     t: float
     #: The state with the largest share of the limiting mode's eigenvector.
     state: str = ""
+    #: For Euler, RK4's stable step on the same eigenvalues [s] (RK4 is offered only where
+    #: the step is within it).
+    rk4_dt: float | None = None
 
     @property
     def exceeds(self) -> bool:
@@ -184,7 +187,9 @@ class StepEstimate:
         where = f"eigenvalue λ = {lam_text} 1/s of the states' Jacobian at t = {self.t:.6g} s" + (
             f", mostly state '{self.state}'" if self.state else "")
         name = NAMES[self.method]
-        other = "method='rk4' or 'rosenbrock'" if self.method == "euler" else "method='rosenbrock'"
+        other = "method='rosenbrock'"
+        if self.method == "euler" and self.rk4_dt is not None and self.dt <= self.rk4_dt:
+            other = f"method='rk4' (stable to ≈ {self.rk4_dt:.3g} s) or 'rosenbrock'"
         if self.exceeds:
             return (f"dt = {self.dt:g} s exceeds {name}'s stable step ≈ {self.stable_dt:.3g} s ({where}): use "
                     f"dt ≤ {self.advice:.2g} s or {other} (linearly implicit, stable on stiff modes)")
@@ -209,7 +214,9 @@ def estimate(sim, t: float, x: np.ndarray, v: np.ndarray, tables) -> StepEstimat
     # the state the mode lives on names where the stiffness is (an inductor, a capacitor)
     k = int(np.argmin(np.abs(lams - found[1])))
     state = sim.layout.states[int(np.argmax(np.abs(vecs[:, k])))]
-    return StepEstimate(sim.method, float(sim.dt), found[0], found[1], float(t), state)
+    rk4 = stable_step(lams, "rk4") if sim.method == "euler" else None
+    return StepEstimate(sim.method, float(sim.dt), found[0], found[1], float(t), state,
+                        rk4[0] if rk4 is not None else None)
 
 
 def warn_if_unstable(sim, t: float, x, v, tables, when: str, stacklevel: int = 3) -> StepEstimate | None:
