@@ -17,7 +17,12 @@ from .params import Params
 from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
 from . import modelfile, registry
 from .registry import register
+<<<<<<< HEAD
 from .saturation import SaturationWarning
+=======
+from .results import EnergyAudit, Result
+from .stability import StepWarning
+>>>>>>> h-results
 from .study import Case, Study, StudyError
 
 __version__ = "0.1.0"
@@ -29,5 +34,5 @@ __all__ = [
     "Domain", "Quantity", "DOMAINS", "ELECTRICAL", "TRANSLATION", "ROTATION", "HYDRAULIC", "THERMAL",
     "EFFORT", "FLOW", "IN", "OUT", "EMRError", "CausalityError", "CompileError", "DefinitionError",
     "InputError", "LinkError", "ModelLoadError", "ParameterError", "SharedElementError", "SimulationError", "ToolNotFoundError",
-    "modelfile", "registry", "register", "Case", "Study", "StudyError",
+    "modelfile", "registry", "register", "Case", "Study", "StudyError", "Result", "EnergyAudit", "StepWarning",
 ]
