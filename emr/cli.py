@@ -9,8 +9,12 @@ the core never depends on the packages above it.
 
 MODEL is ``path/to/file.py:function``, ``package.module:function`` or a name registered
 in the ``emr.models`` group (``fchev``, ``truck``, ``truck-two-source``, ``ev-demo``);
-the function returns a `Graph`.  A package of the user's registers its models and
-commands the same way, in its own ``pyproject.toml``::
+the function returns a `Graph`; the folder of ``file.py`` is put on the import path, so
+that the file imports the modules beside it.  Every subcommand takes ``--plugin MODULE``
+(repeatable), and the ``EMR_PLUGINS`` environment variable names more modules (separated by
+commas or ``os.pathsep``): they are imported before the command runs, so that the elements
+they decorate with `emr.register` load from model files.  A package of the user's registers
+its models and commands the same way, in its own ``pyproject.toml``::
 
     [project.entry-points."emr.models"]
     my-car = "my_package.car:build"
@@ -25,6 +29,8 @@ import importlib
 import importlib.metadata
 import importlib.util
 import inspect
+import os
+import re
 import sys
 from pathlib import Path
 
@@ -38,6 +44,12 @@ MODELS_GROUP = "emr.models"
 COMMANDS_GROUP = "emr.commands"
 #: Subcommands of the core itself; a plug-in may not take these names.
 CORE_COMMANDS = ("check", "simulate", "models")
+#: Environment variable naming the modules every command imports first (``--plugin``).
+PLUGINS_ENV = "EMR_PLUGINS"
+#: Help of ``--plugin``, on every subcommand.
+PLUGIN_HELP = ("import this module first (found on the import path or in the current folder), so that the "
+               f"elements it registers with emr.register load from model files (repeatable; {PLUGINS_ENV} "
+               "names more, comma-separated)")
 
 
 class DefaultsHelpFormatter(argparse.HelpFormatter):
@@ -120,6 +132,46 @@ def command_help(module) -> str:
     return text.replace("``", "")
 
 
+def plugin_modules(given=None, environ=None) -> list[str]:
+    """The modules to import before a command: those of ``EMR_PLUGINS``, then ``given`` (``--plugin``), once each.
+
+    ``EMR_PLUGINS`` separates its names with commas or `os.pathsep`.
+    """
+    env = (os.environ if environ is None else environ).get(PLUGINS_ENV, "")
+    names = [n.strip() for n in re.split(rf"[,{re.escape(os.pathsep)}]", env)] + list(given or [])
+    return list(dict.fromkeys(n for n in names if n))
+
+
+def import_plugins(modules) -> list:
+    """Import the user's ``modules`` (``--plugin``, ``EMR_PLUGINS``); returns the modules.
+
+    A module is looked for on the import path, then in the current folder (the ``emr``
+    script, unlike ``python``, does not put it on the path).
+
+    Raises
+    ------
+    PluginError
+        A name that is no module name, a module that is not found or fails to import.
+    """
+    out = []
+    for name in modules:
+        hint = " (give the module's name, without '.py')" if name.endswith(".py") else ""
+        if not all(part.isidentifier() for part in name.split(".")):
+            raise PluginError(f"plugin '{name}' is not a module name{hint}")
+        try:
+            if importlib.util.find_spec(name.split(".")[0]) is None and os.getcwd() not in sys.path:
+                sys.path.append(os.getcwd())
+            out.append(importlib.import_module(name))
+        except ModuleNotFoundError as exc:
+            raise PluginError(f"plugin '{name}': module not found ({exc}){hint}; put its folder on PYTHONPATH, "
+                              "or run emr from that folder") from None
+        except EMRError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - any failure of the user's module is reported naming it
+            raise PluginError(f"plugin '{name}': importing it failed: {type(exc).__name__}: {exc}") from None
+    return out
+
+
 #: What a MODEL argument may be, for the help of every command taking one.
 MODEL_HELP = ("a registered name (see 'emr models'), a model file (.json, .toml), "
               "path/to/file.py:function or package.module:function")
@@ -157,6 +209,10 @@ def load_model(ref: str):
         path = Path(where)
         if not path.is_file():
             raise ModelLoadError(f"{label}: file '{where}' does not exist")
+        # as python does for a script: the file imports the modules beside it
+        folder = str(path.resolve().parent)
+        if folder not in sys.path:
+            sys.path.insert(0, folder)
         # registered in sys.modules: pydantic resolves the postponed annotations of a
         # Params model defined in the file through its module
         mod_name = f"_emr_model_{path.stem}_{abs(hash(str(path.resolve())))}"
@@ -322,6 +378,7 @@ def build_parser(describe: bool = True) -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="check the causality of a model and list every problem",
                        description="Check the causality of a model: every problem is listed; exit 1 if any.")
     p.add_argument("model", help=MODEL_HELP)
+    p.add_argument("--plugin", action="append", metavar="MODULE", help=PLUGIN_HELP)
     p.set_defaults(func=_check)
     d = SIMULATE_DEFAULTS
     p = sub.add_parser("simulate", help="compile and run a model, print its final states and energy balance",
@@ -338,9 +395,11 @@ def build_parser(describe: bool = True) -> argparse.ArgumentParser:
                    help="an input: a constant, or a table of time [s] and value from a CSV file (repeatable)")
     p.add_argument("--out", metavar="FILE.csv", help="write the results to this CSV file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--plugin", action="append", metavar="MODULE", help=PLUGIN_HELP)
     p.set_defaults(func=_simulate)
     p = sub.add_parser("models", help="list the registered models, one line each",
                        description="List the models registered in the 'emr.models' entry-point group.")
+    p.add_argument("--plugin", action="append", metavar="MODULE", help=PLUGIN_HELP)
     p.set_defaults(func=_models)
     for name in registered(COMMANDS_GROUP):
         if name in CORE_COMMANDS:
@@ -371,6 +430,10 @@ def main(argv: list[str] | None = None) -> int:
         sp = argparse.ArgumentParser(prog=f"emr {name}", description=command_help(module),
                                      formatter_class=DefaultsHelpFormatter)
         module.configure(sp, name) if _takes_name(module.configure) else module.configure(sp)
+        try:
+            sp.add_argument("--plugin", action="append", metavar="MODULE", help=PLUGIN_HELP)
+        except argparse.ArgumentError:
+            pass  # the command declares its own --plugin (and imports them itself)
         args = sp.parse_args(argv[1:])
         runner = module.run
     else:
@@ -378,6 +441,7 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
         runner = args.func
     try:
+        import_plugins(plugin_modules(getattr(args, "plugin", None)))
         return int(runner(args) or 0)
     except EMRError as exc:
         print(f"error: {exc}", file=sys.stderr)

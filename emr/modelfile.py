@@ -52,6 +52,12 @@ VERSION = 1
 _TOP_KEYS = ("format", "version", "name", "elements", "links", "feeds", "meta")
 
 
+#: How to make a type known to model files, for the messages naming one that is not.
+REGISTER_FIX = ("decorate its class with @emr.register and import the class's module before loading (on the "
+                "command line: --plugin MODULE, or the EMR_PLUGINS environment variable), or declare its "
+                f"package in the '{registry.ENTRY_POINT_GROUP}' entry point group")
+
+
 class ModelFileError(EMRError, ValueError):
     """A model file is malformed; ``problems`` lists every problem found, each with its line.
 
@@ -75,9 +81,11 @@ def _type_name(obj: Any, where: str) -> str:
     name = registry.name_of(type(obj))
     if name is None:
         cls = type(obj)
-        raise ModelFileError("<graph>", [f"{where}: {cls.__module__}.{cls.__qualname__} is not a registered type "
-                                         "(decorate it with emr.registry.register, or register its package "
-                                         "under the 'emr.elements' entry point)"])
+        raise ModelFileError("<graph>", [f"{where}: {cls.__module__}.{cls.__qualname__} is not a registered type: "
+                                         "decorate the class with @emr.register (then, to load the file, import "
+                                         "its module: --plugin MODULE or EMR_PLUGINS on the command line), or "
+                                         f"declare its package in the '{registry.ENTRY_POINT_GROUP}' entry point "
+                                         "group"])
     return name
 
 
@@ -241,7 +249,8 @@ def _decode(value: Any, where: str, rd: _Reader) -> Any:
         name = value["$type"]
         cls = registry.value_types().get(name)
         if cls is None:
-            rd.add(f"{where}: unknown type '{name}'{_hint(name, registry.value_types())}", rd.line_of("$type", name))
+            rd.add(f"{where}: unknown type '{name}'{_hint(name, registry.value_types())} — only registered "
+                   f"types can be loaded: {REGISTER_FIX}", rd.line_of("$type", name))
             return None
         fields = {k: _decode(v, f"{where}.{k}", rd) for k, v in dict(value.get("fields", {})).items()}
         try:
@@ -275,7 +284,7 @@ def _element(entry: Any, where: str, rd: _Reader) -> Element | None:
     cls = registry.element_types().get(tname)
     if cls is None:
         rd.add(f"{label}: unknown type '{tname}'{_hint(tname, registry.element_types())} — only registered "
-               "types can be loaded", rd.line_of("type", tname, after=(line or 1) - 1) or line)
+               f"types can be loaded: {REGISTER_FIX}", rd.line_of("type", tname, after=(line or 1) - 1) or line)
         return None
     params = entry.get("params", {})
     if not isinstance(params, dict):
