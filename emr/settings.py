@@ -8,10 +8,13 @@ give one dictionary that the studies check the same way.
 
 `parameter_table` lists every parameter of a graph with its value, unit, source and
 constraints, read from the elements' pydantic models: the unit is the bracket at the
-end of a field's description, the source is the ``source`` of the field's
-``json_schema_extra``, else the reference to the paper its description gives
-(``(Table 1)``, ``(eq. 4)``), else ``assumption`` for the elements of a model package
-and ``given`` for the others.
+end of a field's description. The source is what the model declares: the graph's
+``meta["parameter_sources"]`` (``{"bat.voltage": "paper: Table 2"}``), else the
+``source`` of the field's ``json_schema_extra``, else the reference to the paper that
+the description of a model's own element class gives (``(Table 1)``, ``(eq. 4)``).
+The library's classes cite the equations they implement, which says nothing of where a
+model's values come from: their parameters are ``given``, those of other classes
+without a source an ``assumption``.
 
 >>> parse_assignments(["sc.C_0=100", "ems.k_v_sc=0", "name=fast"])
 {'sc.C_0': 100.0, 'ems.k_v_sc': 0.0, 'name': 'fast'}
@@ -135,10 +138,11 @@ def _source(cls, field) -> str:
     extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
     if extra.get("source"):
         return str(extra["source"])
-    m = _REF.search(field.description or "")
+    library = cls.__module__ == "emr" or cls.__module__.startswith("emr.")
+    m = None if library else _REF.search(field.description or "")
     if m:
         return f"paper: {m.group(1).strip()}"
-    return "given" if cls.__module__.startswith("emr.") else "assumption"
+    return "given" if library else "assumption"
 
 
 def parameter_table(graph) -> list[dict[str, Any]]:

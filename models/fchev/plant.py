@@ -253,6 +253,8 @@ def plant(overrides: Mapping[str, Any] | None = None, name: str = "fchev") -> Gr
     g.connect(el["chop_sc"].port("out"), bus.port("in3"))
     g.chain(bus, el["c_bus"], el["drive"], el["L_arm"], el["machine"], el["gear"], el["wheel"],
             el["chassis"], el["road"])
+    # the library's chopper does not know this paper: the model says where its choice comes from
+    g.meta["parameter_sources"] = {f"{c}.bidirectional": "paper: eq. 23" for c in ("chop_fc", "chop_bat", "chop_sc")}
     return g
 
 
