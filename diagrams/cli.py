@@ -1,7 +1,7 @@
 """``emr diagram MODEL [--control] -o FILE.svg``: draw a model's EMR as SVG.
 
-MODEL is what ``emr check`` takes (``path/file.py:function``, ``package.module:function``
-or a registered name).  ``--control`` draws the inversion-based control derived by
+MODEL is what ``emr check`` takes (a model file ``.json``/``.toml``, ``path/file.py:function``,
+``package.module:function`` or a registered name).  ``--control`` draws the inversion-based control derived by
 ``inversion.derive_control`` from the defaults in the graph's ``meta``.
 """
 from __future__ import annotations
@@ -15,7 +15,9 @@ from .render import write_svg
 def configure(parser: argparse.ArgumentParser) -> None:
     """Declare the arguments of ``emr diagram``."""
     parser.description = "Draw the Energetic Macroscopic Representation of a model as one SVG file."
-    parser.add_argument("model", help="file.py:function, package.module:function or a registered name")
+    from emr.cli import MODEL_HELP
+
+    parser.add_argument("model", help=MODEL_HELP)
     parser.add_argument("--control", action="store_true",
                         help="also draw the derived inversion-based control and its strategy")
     parser.add_argument("-o", "--output", required=True, metavar="FILE.svg", help="SVG file to write")

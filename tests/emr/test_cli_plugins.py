@@ -191,3 +191,13 @@ def test_model_file_imports_the_module_beside_it(tmp_path, monkeypatch, capsys):
     assert main(["simulate", "project/model.py:build", "--quiet", "--out", str(csv)]) == 0
     # 24 V over 0.5 + 0.5 + 5 Ω, after 50 time constants (τ = L / R = 0.17 ms)
     assert _final_row(csv)["Li_A"] == pytest.approx(24.0 / 6.0, rel=1e-9)
+
+
+def test_diagram_help_names_model_files(capsys):
+    from emr.cli import MODEL_HELP
+
+    with pytest.raises(SystemExit):
+        main(["diagram", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "a model file (.json, .toml)" in out and "path/to/file.py:function" in out
+    assert " ".join(MODEL_HELP.split()) in out
