@@ -58,6 +58,10 @@ class Graph:
         variable (a measurement, a reference, a controller's output).
     meta : dict
         Free information models attach (default objectives, tuning inputs, ...).
+    derivation : emr.modelfile.Derived or None
+        For a graph derived from a plant (a closed loop made by ``inversion.derive_control``):
+        the plant and what the derivation was asked, which is what its model file holds
+        (`emr.modelfile`); None for a graph built element by element.
     """
 
     def __init__(self, name: str):
@@ -66,6 +70,7 @@ class Graph:
         self.links: list[Link] = []
         self.feeds: dict[str, str] = {}
         self.meta: dict[str, Any] = {}
+        self.derivation: modelfile.Derived | None = None
 
     # --- building -------------------------------------------------------------------
     def add(self, *elements: Element) -> Element:
@@ -183,6 +188,8 @@ class Graph:
         g.links = list(self.links)
         g.feeds = dict(self.feeds)
         g.meta = copy.deepcopy(self.meta)
+        # the copy is the same derived graph until it is changed (`emr.modelfile.Derived.changes`)
+        g.derivation = self.derivation
         return g
 
     # --- queries --------------------------------------------------------------------

@@ -21,6 +21,14 @@ Values of ``meta`` are numbers, strings, lists and tables, plus a few tagged for
 ``{"$element": {...}}`` and ``{"$type": name, "fields": {...}}`` for a registered
 pydantic model or dataclass.
 
+A graph derived from a plant (``Graph.derivation`` set: the closed loop of
+``inversion.derive_control``, whose blocks are classes generated for that plant) is
+written as its plant, plus a top-level ``"derived"`` table: the registered derivation
+that made it (`emr.registry.register_derivation`), what it was asked (for a control:
+`inversion.Control.to_json`, whose ``request`` holds registered types only), and the
+derived graph's name and ``meta``.  Reading the file derives the graph again from the
+plant through that registered function: generated code is never read from a file.
+
 `emr.Graph` reads and writes model files through this module: ``Graph.to_json()``,
 ``Graph.from_json(text)``, ``Graph.save(path)``, ``Graph.load(path)``.
 
@@ -49,7 +57,7 @@ from .errors import EMRError
 
 FORMAT = "emr-model"
 VERSION = 1
-_TOP_KEYS = ("format", "version", "name", "elements", "links", "feeds", "meta")
+_TOP_KEYS = ("format", "version", "name", "elements", "links", "feeds", "meta", "derived")
 
 
 #: How to make a type known to model files, for the messages naming one that is not.
@@ -74,6 +82,76 @@ class ModelFileError(EMRError, ValueError):
         self.problems = list(problems)
         lines = [f"model file '{source}': {len(self.problems)} problem(s):"] + [f"  - {p}" for p in self.problems]
         super().__init__("\n".join(lines))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Derived:
+    """How a derived graph was made: what its model file holds instead of its generated blocks.
+
+    Use `mark_derived` to make one; `Graph.copy` keeps it.
+
+    Attributes
+    ----------
+    by : str
+        Name of the registered derivation (`emr.registry.register_derivation`).
+    plant : Graph
+        The graph it was derived from, as it was then.
+    data : callable
+        Returns the JSON data from which ``by`` derives the graph again.
+    elements, links, feeds
+        The derived graph as it was made, to tell whether it was changed since.
+    """
+
+    by: str
+    plant: Any
+    data: Any
+    elements: tuple
+    links: tuple
+    feeds: tuple
+
+    def changes(self, graph) -> list[str]:
+        """What ``graph`` changed since it was derived (elements, links, feeds), one phrase each."""
+        out = []
+        then = dict(self.elements)
+        for name in graph.elements.keys() - then.keys():
+            out.append(f"element '{name}' added")
+        for name, el in then.items():
+            if name not in graph.elements:
+                out.append(f"element '{name}' removed")
+            elif graph.elements[name] is not el:
+                out.append(f"element '{name}' replaced")
+        if tuple(map(str, graph.links)) != self.links:
+            out.append("links changed")
+        if tuple(sorted(graph.feeds.items())) != self.feeds:
+            out.append("feeds changed")
+        return out
+
+
+def _plain(value: Any, where: str) -> Any:
+    """``value`` if it is plain JSON data already (a derivation's data is encoded by its package)."""
+    try:
+        return json.loads(json.dumps(value, allow_nan=False))
+    except (TypeError, ValueError) as exc:
+        raise ModelFileError("<graph>", [f"{where}: not plain JSON data ({exc})"]) from None
+
+
+def mark_derived(graph, by: str, plant, data) -> None:
+    """Mark ``graph`` as derived from ``plant`` by the registered derivation ``by``.
+
+    Parameters
+    ----------
+    graph : Graph
+        The derived graph (its current elements, links and feeds are those derived).
+    by : str
+        Name under which the function deriving it again is registered.
+    plant : Graph
+        The graph it was derived from (a copy is kept: a later change of the plant is
+        not the derived graph's).
+    data : callable
+        Called when the graph is written; returns the JSON data ``by`` derives it again from.
+    """
+    graph.derivation = Derived(by, plant.copy(), data, tuple(graph.elements.items()),
+                               tuple(map(str, graph.links)), tuple(sorted(graph.feeds.items())))
 
 
 # --- writing ------------------------------------------------------------------------
@@ -142,9 +220,21 @@ def to_dict(graph) -> dict[str, Any]:
     Raises
     ------
     ModelFileError
-        An element or a ``meta`` value is of a type that is not registered (a derived
-        control block is made at run time: save the plant and re-derive its control).
+        An element or a ``meta`` value is of a type that is not registered, or a derived
+        graph was changed since it was derived (its generated blocks cannot be written).
     """
+    derived = graph.derivation
+    if derived is not None:
+        changed = derived.changes(graph)
+        if changed:
+            raise ModelFileError("<graph>", [
+                f"graph '{graph.name}' was derived from '{derived.plant.name}' by '{derived.by}' and changed since "
+                f"({'; '.join(changed)}): a model file holds a derived graph as its plant and what the derivation "
+                "was asked, not its generated blocks; change the plant and derive again, then save"])
+        out = to_dict(derived.plant)
+        out["derived"] = {"by": derived.by, "name": graph.name, "data": _plain(derived.data(), "derived.data"),
+                          "meta": _encode(dict(graph.meta), "meta")}
+        return out
     return {
         "format": FORMAT, "version": VERSION, "name": graph.name,
         "elements": [element_to_dict(el) for el in graph.elements.values()],
@@ -398,8 +488,38 @@ def from_dict(data: Any, new_graph, *, source: str = "<dict>", text: str | None 
         rd.add("'meta' must be a table", rd.line_of("meta"))
         meta = {}
     g.meta = _decode(meta, "meta", rd)
+    derived = data.get("derived")
+    if derived is not None:
+        by = derived.get("by") if isinstance(derived, dict) else None
+        if not isinstance(by, str) or not isinstance(derived.get("data"), dict):
+            rd.add("'derived' must be a table with 'by' (a registered derivation) and 'data'", rd.line_of("derived"))
+        else:
+            try:
+                rebuild = registry.derivation(by)
+            except EMRError as exc:
+                rd.add(f"derived: {exc}", rd.line_of("by", by))
+                rebuild = None
+            else:
+                if rebuild is None:
+                    rd.add(f"derived: the graph was derived by '{by}', which is not registered: import the package "
+                           f"that registers it (for 'inversion.derive_control': import inversion; on the command "
+                           f"line: --plugin inversion), or install it with its '{registry.DERIVATIONS_GROUP}' "
+                           "entry point", rd.line_of("by", by))
+            closed_meta = _decode(derived.get("meta", {}), "derived.meta", rd)
     if rd.problems:
         raise ModelFileError(source, rd.problems)
+    if derived is not None:
+        try:
+            closed = rebuild(g, derived["data"])
+        except EMRError as exc:
+            raise ModelFileError(source, [f"derived: deriving the graph again from its plant '{g.name}' by '{by}' "
+                                          f"failed: {exc}"]) from None
+        name = derived.get("name")
+        if isinstance(name, str) and name:
+            closed.name = name
+        if isinstance(closed_meta, dict):
+            closed.meta = closed_meta
+        return closed
     return g
 
 
@@ -481,10 +601,14 @@ def json_schema() -> dict[str, Any]:
                                                  "minItems": 2, "maxItems": 2}},
             "feeds": {"type": "object", "additionalProperties": {"type": "string"}},
             "meta": {"type": "object"},
+            "derived": {"type": "object", "required": ["by", "data"],
+                        "properties": {"by": {"type": "string"}, "name": {"type": "string"},
+                                       "data": {"type": "object"}, "meta": {"type": "object"}}},
         },
         "$defs": defs,
     }
 
 
 __all__ = ["to_dict", "from_dict", "dumps", "parse", "save", "read", "json_schema", "is_model_file",
-           "element_to_dict", "encode_value", "decode_value", "ModelFileError", "FORMAT", "VERSION"]
+           "element_to_dict", "encode_value", "decode_value", "mark_derived", "Derived", "ModelFileError",
+           "REGISTER_FIX", "FORMAT", "VERSION"]

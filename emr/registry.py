@@ -15,6 +15,12 @@ Besides elements, `register` takes pydantic models and frozen dataclasses, so th
 values models keep in ``Graph.meta`` (a controller, a vehicle specification) can be
 written and read back.
 
+A graph derived from a plant (the closed loop of ``inversion.derive_control``, whose
+blocks are classes generated for that plant) is written as its plant and what the
+derivation was asked; `register_derivation` names the function that derives it again
+when the file is read.  The package doing so registers it when it is imported, or
+through the ``emr.derivations`` entry point group (``name = "package.module:function"``).
+
 >>> from emr.registry import lookup
 >>> lookup("Inductor").__name__
 'Inductor'
@@ -36,7 +42,11 @@ from .errors import EMRError
 #: Entry-point group of packages that register element types.
 ENTRY_POINT_GROUP = "emr.elements"
 
+#: Entry-point group of the functions that derive a graph again from a plant (`register_derivation`).
+DERIVATIONS_GROUP = "emr.derivations"
+
 _TYPES: dict[str, type] = {}
+_DERIVATIONS: dict[str, Any] = {}
 _NAMES: dict[type, str] = {}
 _loaded = False
 
@@ -154,6 +164,45 @@ def name_of(cls: type) -> str | None:
     return _NAMES.get(cls)
 
 
+def register_derivation(name: str, rebuild) -> None:
+    """Register ``rebuild(plant, data) -> Graph``, which makes again a graph derived from ``plant``.
+
+    ``data`` is the JSON data the derived graph's `emr.modelfile.Derived` gave when it was
+    written.  ``rebuild`` must make the graph from its own code, never from code the
+    data holds.
+
+    Raises
+    ------
+    RegistryError
+        ``name`` is taken by another function, or ``rebuild`` is not callable.
+    """
+    if not callable(rebuild):
+        raise RegistryError(f"derivation '{name}': {rebuild!r} is not callable")
+    known = _DERIVATIONS.get(name)
+    if known is not None and known is not rebuild:
+        raise RegistryError(f"derivation name '{name}' is already registered for "
+                            f"{getattr(known, '__module__', '?')}.{getattr(known, '__qualname__', known)}")
+    _DERIVATIONS[name] = rebuild
+
+
+def derivation(name: str):
+    """The function registered to derive again a graph of derivation ``name``, or None.
+
+    Looked up among those registered by imported packages, then in the
+    ``emr.derivations`` entry points of the installed ones (imported only then).
+    """
+    if name not in _DERIVATIONS:
+        for ep in metadata.entry_points(group=DERIVATIONS_GROUP):
+            if ep.name == name:
+                try:
+                    register_derivation(name, ep.load())
+                except Exception as exc:  # a broken plug-in names itself
+                    raise RegistryError(f"derivation '{name}' (entry point '{ep.value}' of group "
+                                        f"'{DERIVATIONS_GROUP}') failed to load: {type(exc).__name__}: {exc}") from None
+                break
+    return _DERIVATIONS.get(name)
+
+
 def element_types() -> dict[str, type]:
     """The registered element classes by name."""
     return {k: v for k, v in registered().items() if issubclass(v, Element)}
@@ -172,4 +221,5 @@ def field_names(cls: type) -> list[str]:
 
 
 __all__ = ["register", "register_module", "registered", "lookup", "name_of", "element_types", "value_types",
-           "field_names", "RegistryError", "ENTRY_POINT_GROUP"]
+           "field_names", "register_derivation", "derivation", "RegistryError", "ENTRY_POINT_GROUP",
+           "DERIVATIONS_GROUP"]

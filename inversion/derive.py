@@ -65,6 +65,7 @@ from .control import CONTROLLER, DIRECT, Block, Control
 from .controllers import Controller
 from .derivation import DEFAULT_RESPONSE, INF, SEPARATION, Derivation
 from .errors import CriterionError, HeldTuningInputWarning, InversionError
+from .modelfile import mark
 from .resolve import canonical, resolve
 from .rules import RULES, reference_block, rule_for, weighting
 from .rules.relations import initial_value
@@ -153,6 +154,8 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
                  measured=measured, compensate=compensate, limits=limits, response_time=response_time,
                  separation=separation)
     control.request = {k: v for k, v in given.items() if v is not None and not (k == "separation" and v == SEPARATION)}
+    # the closed loop saves as its plant and this request (its blocks are generated code)
+    mark(control)
     return control
 
 
