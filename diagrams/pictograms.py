@@ -14,8 +14,12 @@ inversion-controller     light-blue parallelogram crossed by an oblique bar
 inversion-distribution   two overlapped light-blue parallelograms
 inversion-weighting      two overlapped light-blue parallelograms (mirrored)
 estimator                purple parallelogram
-strategy                 dark-blue band (drawn by `diagrams.render`)
+strategy                 dark-blue band (drawn by `diagrams.render`); a block
+                         that only passes on run-time references is a pale
+                         blue *reference* band, nearest the control blocks
 =======================  ==================================================
+
+A diagram with control ends with a legend: one sample per control kind and band drawn.
 
 Each pictogram is one ``<g class="emr-KIND" data-element="NAME">``.
 """
@@ -127,6 +131,26 @@ def draw(p, b: Box) -> Node:
     if p.faulty:
         g.add("rect", {"class": "emr-fault", "x": x0 - 4, "y": y0 - 4, "width": w + 8, "height": h + 8,
                        "fill": "none", "stroke": style.FAULT, "stroke-width": 2.0, "stroke-dasharray": "5 3"})
+    return g
+
+
+def swatch(kind: str, b: Box) -> Node:
+    """The shape of a control pictogram (``kind``) or band (``"strategy"``, ``"reference"``) without
+    its name, in ``b``: a legend's sample."""
+    if kind in ("strategy", "reference"):
+        fill = style.STRATEGY_FILL if kind == "strategy" else style.REFERENCE_FILL
+        return Node("rect", {"x": b.x0, "y": b.y0, "width": b.w, "height": b.h, "fill": fill,
+                             "stroke": style.CONTROL_STROKE, "stroke-width": 1.0})
+    fill, stroke = _colours(kind)
+    g = Node("g")
+    paint = {"fill": fill, "stroke": stroke, "stroke-width": 1.0}
+    if kind in ("inversion-distribution", "inversion-weighting"):
+        for box in _pair(b, mirrored=kind == "inversion-weighting", fx=0.86, fy=0.78):
+            g.add("polygon", {"points": points(_parallelogram(*box)), **paint})
+    else:
+        g.add("polygon", {"points": points(_parallelogram(b.x0, b.y0, b.x1, b.y1)), **paint})
+        if kind == "inversion-controller":
+            g.add("line", {"x1": b.x0, "y1": b.y1, "x2": b.x1, "y2": b.y0, "stroke": stroke, "stroke-width": 1.0})
     return g
 
 

@@ -99,10 +99,13 @@ def compose(scene: Scene, pl: Placement) -> str:
             x_right = max(x_right, boxes[u.node].x1 + 36.0)
     bands: dict[str, Box] = {}
     y = bottom + 18.0
-    for name in scene.strategies:
+    for name in scene.strategies:  # the reference bands first (`diagrams.scene.build_scene`)
         bands[name] = Box(x_left, y, x_right, y + style.STRATEGY_HEIGHT)
         y += style.STRATEGY_HEIGHT + 10.0
     content_bottom = y - 10.0 if scene.strategies else bottom
+    legend = _legend(scene, x_left, content_bottom + 14.0, max(x_right - x_left, 360.0))
+    if legend is not None:
+        content_bottom = float(legend.attrs.pop("data-bottom"))
 
     links_g = content.add("g", {"class": "emr-links"})
     arrows: dict[tuple[str, str], list[tuple[float, float]]] = {}
@@ -110,6 +113,13 @@ def compose(scene: Scene, pl: Placement) -> str:
         links_g.add(_power_link(scene, pl, ln, arrows))
     for u in scene.unlinked:
         links_g.add(_unlinked(pictos[u.node], boxes[u.node], u.port))
+    # a reference band lies under the signals: a strategy's signal that crosses it on its
+    # way up stays in sight, and is not taken for one of the band's own
+    if scene.references:
+        refs_g = content.add("g", {"class": "emr-reference-bands"})
+        for name in scene.strategies:
+            if name in scene.references:
+                refs_g.add(_band(name, bands[name], scene.strategy_faulty.get(name, False), reference=True))
     signals_g = content.add("g", {"class": "emr-signals"})
     taken = [Box(b.x0 - 2.0, b.y0 - 2.0, b.x1 + 2.0, b.y1 + 2.0) for b in boxes.values()]
     taken += _link_label_boxes(links_g)
@@ -124,7 +134,10 @@ def compose(scene: Scene, pl: Placement) -> str:
     for name, p in pictos.items():
         elements_g.add(pg.draw(p, boxes[name]))
     for name in scene.strategies:
-        elements_g.add(_band(name, bands[name], scene.strategy_faulty.get(name, False)))
+        if name not in scene.references:
+            elements_g.add(_band(name, bands[name], scene.strategy_faulty.get(name, False)))
+    if legend is not None:
+        content.add(legend)
 
     # frame: title on top, caption under the drawing
     width = max(x_right - x_left, 360.0) + 2 * style.MARGIN
@@ -357,11 +370,38 @@ def _stub(p, box: Box, x: float, st) -> Node:
     return g
 
 
-def _band(name: str, box: Box, faulty: bool) -> Node:
-    g = Node("g", {"class": "emr-strategy", "data-element": name, "data-faulty": "true" if faulty else None})
-    g.add("title", text=f"{name} (strategy)")
-    g.add("rect", {"x": box.x0, "y": box.y0, "width": box.w, "height": box.h, "fill": style.STRATEGY_FILL,
+def _band(name: str, box: Box, faulty: bool, reference: bool = False) -> Node:
+    """A strategy band (dark blue), or a reference band (pale, labelled as the objectives' references)."""
+    cls, fill, ink = (("emr-reference", style.REFERENCE_FILL, style.REFERENCE_TEXT) if reference else
+                      ("emr-strategy", style.STRATEGY_FILL, style.STRATEGY_TEXT))
+    g = Node("g", {"class": cls, "data-element": name, "data-faulty": "true" if faulty else None})
+    g.add("title", text=f"{name} (references of the objectives, given at run time)" if reference
+          else f"{name} (strategy)")
+    g.add("rect", {"x": box.x0, "y": box.y0, "width": box.w, "height": box.h, "fill": fill,
                    "stroke": style.FAULT if faulty else style.CONTROL_STROKE, "stroke-width": style.STROKE_WIDTH})
     g.add("text", {"x": box.cx, "y": box.cy + 4.0, "text-anchor": "middle", "font-size": 11.0,
-                   "font-weight": "bold", "fill": style.STRATEGY_TEXT}, text=name)
+                   "font-weight": "bold", "fill": ink}, text=f"{name}: references" if reference else name)
+    return g
+
+
+def _legend(scene: Scene, x0: float, y0: float, width: float) -> Node | None:
+    """The legend of the control level: one sample and name per control kind and band drawn
+    (None without control); rows wrap at ``width``; ``data-bottom`` is where it ends."""
+    drawn = {p.kind for p in scene.pictograms.values() if p.level == "control"}
+    drawn |= {"reference" if n in scene.references else "strategy" for n in scene.strategies}
+    kinds = [k for k in style.LEGEND if k in drawn]
+    if not kinds:
+        return None
+    g = Node("g", {"class": "emr-legend"})
+    x, y = x0, y0
+    for kind in kinds:
+        text = style.LEGEND[kind]
+        w = 26.0 + 6.0 + pg.text_width(text, 9.0) + 16.0
+        if x > x0 and x + w > x0 + width:
+            x, y = x0, y + style.LEGEND_ROW
+        e = g.add("g", {"class": "emr-legend-entry", "data-kind": kind})
+        e.add(pg.swatch(kind, Box(x, y, x + 26.0, y + 11.0)))
+        e.add("text", {"x": x + 32.0, "y": y + 9.0, "font-size": 9.0, "fill": style.TEXT}, text=text)
+        x += w
+    g.attrs["data-bottom"] = num(y + 11.0)
     return g

@@ -8,6 +8,11 @@ join:
 * ``tuning`` — a control output driving an input of a model element (a tuning input);
 * ``reference`` — a control output read by another control block;
 * ``strategy-in`` / ``strategy-out`` — signals into or out of a strategy band.
+
+A block of kind ``strategy`` that computes nothing (no internals, states or discrete
+states: it passes on the references given at run time, as the reference block of a
+derived control does) is a *reference* band, drawn apart from the strategy bands
+(`is_reference`).
 """
 from __future__ import annotations
 
@@ -128,6 +133,8 @@ class Scene:
     unlinked: list[UnlinkedPort]
     problems: list[str] = field(default_factory=list)
     strategy_faulty: dict[str, bool] = field(default_factory=dict)
+    #: the bands of `strategies` that are reference bands (`is_reference`)
+    references: set[str] = field(default_factory=set)
 
     def has_control(self) -> bool:
         """Whether any control block or strategy is drawn."""
@@ -163,6 +170,11 @@ def kind_of(el: Element) -> str:
         raise DiagramError(f"element '{el.name}' ({type(el).__name__}) has kind {kind!r}, which does not match "
                            "its class (control kinds belong to ControlBlock subclasses)")
     return kind
+
+
+def is_reference(el: Element) -> bool:
+    """Whether a strategy-kind block only passes on references (run-time inputs) and decides nothing."""
+    return el.kind == "strategy" and not (el.internals or el.states or el.discrete)
 
 
 def build_scene(graph: Graph) -> Scene:
@@ -237,6 +249,10 @@ def build_scene(graph: Graph) -> Scene:
     for stub in stubs:
         if stub.node in pictos:
             pictos[stub.node].bottom_h = style.STUB
+    references = {n for n in strategies if is_reference(graph.elements[n])}
+    # the reference bands first, nearest the control blocks: their signals then reach the
+    # control without running through a strategy band
+    strategies.sort(key=lambda n: n not in references)
     unlinked = []
     for p in problems:
         if p.kind == UNCONNECTED:
@@ -245,7 +261,7 @@ def build_scene(graph: Graph) -> Scene:
                 if el in pictos:
                     unlinked.append(UnlinkedPort(el, port))
     return Scene(graph.name, pictos, strategies, links, signals, stubs, unlinked, problem_lines,
-                 strategy_faulty)
+                 strategy_faulty, references)
 
 
 def _size(kind: str, name: str) -> tuple[int, int]:

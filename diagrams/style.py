@@ -8,6 +8,9 @@ SOURCE_FILL, SOURCE_STROKE = "#66FF99", "#009900"
 MODEL_FILL, MODEL_STROKE = "#FFCC66", "#FF0000"
 CONTROL_FILL, CONTROL_STROKE = "#BFEFFF", "#2B3C90"
 STRATEGY_FILL, STRATEGY_TEXT = "#006AFF", "#FFFFFF"
+#: the band of the objectives' references (run-time inputs): a pale strategy blue, dark text,
+#: so that it is not taken for the strategy
+REFERENCE_FILL, REFERENCE_TEXT = "#CFE2FF", "#2B3C90"
 ESTIMATOR_FILL, ESTIMATOR_STROKE = "#F165FF", "#2B3C90"
 LINK = "#2B3C90"
 #: colour of faulty elements, links and of the problem caption
@@ -53,5 +56,17 @@ ARROW_HALF_WIDTH = 3.2
 #: length of the arrow drawn for an input that no signal feeds
 STUB = 26
 STRATEGY_HEIGHT = 30
+#: what the legend calls each control kind and band, in its order
+LEGEND = {
+    "inversion-direct": "direct inversion",
+    "inversion-controller": "controller",
+    "inversion-distribution": "distribution",
+    "inversion-weighting": "weighting",
+    "estimator": "estimator",
+    "reference": "references (objectives)",
+    "strategy": "strategy",
+}
+#: height of one row of the legend
+LEGEND_ROW = 16
 MARGIN = 16
 STROKE_WIDTH = 1.5
