@@ -72,6 +72,13 @@ class Graph:
         self.meta: dict[str, Any] = {}
         self.derivation: modelfile.Derived | None = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        # a graph shipped to another process (a study's workers) runs there; how it was
+        # derived only matters to write it, and would ship the whole derivation along
+        state = dict(self.__dict__)
+        state["derivation"] = None
+        return state
+
     # --- building -------------------------------------------------------------------
     def add(self, *elements: Element) -> Element:
         """Add elements; returns the last one."""
@@ -189,7 +196,7 @@ class Graph:
         g.feeds = dict(self.feeds)
         g.meta = copy.deepcopy(self.meta)
         # the copy is the same derived graph until it is changed (`emr.modelfile.Derived.changes`)
-        g.derivation = self.derivation
+        g.derivation = getattr(self, "derivation", None)
         return g
 
     # --- queries --------------------------------------------------------------------

@@ -223,7 +223,7 @@ def to_dict(graph) -> dict[str, Any]:
         An element or a ``meta`` value is of a type that is not registered, or a derived
         graph was changed since it was derived (its generated blocks cannot be written).
     """
-    derived = graph.derivation
+    derived = getattr(graph, "derivation", None)
     if derived is not None:
         changed = derived.changes(graph)
         if changed:

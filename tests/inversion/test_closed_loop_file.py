@@ -136,3 +136,14 @@ def test_derivation_registry():
     with pytest.raises(RegistryError, match=r"derivation name 'inversion\.derive_control' is already registered"):
         register_derivation(DERIVATION, lambda plant, data: plant)
     assert derivation("no.such.derivation") is None
+
+
+def test_a_pickled_closed_loop_leaves_its_derivation_behind():
+    import pickle
+
+    closed = derive_control(ev_demo(), {"chassis.v": 15.0}, ["chop.m"]).graph
+    assert closed.derivation is not None and closed.copy().derivation is closed.derivation
+    state = closed.__getstate__()
+    assert state["derivation"] is None and state["elements"] is closed.elements
+    plant = pickle.loads(pickle.dumps(ev_demo()))
+    assert plant.derivation is None and list(plant.elements) == list(ev_demo().elements)
