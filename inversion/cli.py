@@ -27,7 +27,9 @@ LAWS = {c.__name__: c for c in _ctl.CONTROLLERS}
 def configure(parser: argparse.ArgumentParser) -> None:
     """Declare the arguments of ``emr control``."""
     parser.description = "Derive the inversion-based control of a model and print it."
-    parser.add_argument("model", help="file.py:function, package.module:function or a registered name")
+    from emr.cli import MODEL_HELP
+
+    parser.add_argument("model", help=MODEL_HELP)
     parser.add_argument("--objective", action="append", metavar="VAR[=REF]",
                         help="objective variable, with an optional constant reference (repeatable)")
     parser.add_argument("--tuning", action="append", metavar="INPUT", help="tuning input (repeatable)")

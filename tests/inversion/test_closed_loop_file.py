@@ -147,3 +147,20 @@ def test_a_pickled_closed_loop_leaves_its_derivation_behind():
     assert state["derivation"] is None and state["elements"] is closed.elements
     plant = pickle.loads(pickle.dumps(ev_demo()))
     assert plant.derivation is None and list(plant.elements) == list(ev_demo().elements)
+
+
+def test_emr_save_control_writes_the_closed_loop(tmp_path, capsys):
+    path = tmp_path / "two-loop.json"
+    assert main(["save", "inversion.examples:ev_two_source", str(path), "--control"]) == 0
+    assert "27 elements" in capsys.readouterr().out
+    back = Graph.load(path)
+    closed = derive_control(ev_two_source()).graph
+    assert list(back.elements) == list(closed.elements) and back.feeds == closed.feeds
+    inputs = {"ref.v": 11.0}
+    np.testing.assert_array_equal(_run(back, inputs, 0.05).data, _run(closed, inputs, 0.05).data)
+
+
+def test_control_help_names_model_files(capsys):
+    with pytest.raises(SystemExit):
+        main(["control", "--help"])
+    assert "a model file (.json, .toml)" in " ".join(capsys.readouterr().out.split())
