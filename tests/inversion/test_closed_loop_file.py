@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 from pydantic import Field
 
-from emr import EFFORT, ELECTRICAL, OUT, Graph, Params, Port, Source
+import emr
+from emr import EFFORT, ELECTRICAL, OUT, Graph, Params, Port, Source, Var
 from emr.cli import main
 from emr.examples import ev_demo
 from emr.modelfile import ModelFileError
 from emr.registry import RegistryError, derivation, register_derivation
-from inversion import FixedRatio, derive_control
+from inversion import FixedRatio, RuleBasedStrategy, derive_control
 from inversion.examples import ev_two_source
 from inversion.modelfile import DERIVATION, rebuild
 
@@ -164,3 +165,40 @@ def test_control_help_names_model_files(capsys):
     with pytest.raises(SystemExit):
         main(["control", "--help"])
     assert "a model file (.json, .toml)" in " ".join(capsys.readouterr().out.split())
+
+
+class FuelCellUpTo40(RuleBasedStrategy):
+    """A user's strategy, not registered: the fuel cell supplies the demand up to 40 A."""
+
+    inputs = {"i_dem": Var("A", "bus current demanded by the speed loop")}
+    discrete = {"i_fc": Var("A", "reference of the fuel-cell chopper current")}
+    measures = {"i_dem": "ref:bus.i"}
+    supplies = {"i_fc": "reference:chop_fc.i_O"}
+    sample_time = 0.01
+
+    @staticmethod
+    def next_i_fc(p, i_dem):
+        return min(max(i_dem, 0.0), 40.0)
+
+
+@emr.register(name="ClosedLoopFileFuelCellUpTo40")
+class RegisteredFuelCellUpTo40(FuelCellUpTo40):
+    """The same strategy, registered by its user."""
+
+
+STRATEGY_LIMITS = {"chop_fc.m": (0.0, 1.0), "chop_bat.m": (0.0, 1.0), "L_fc.i": (0.0, 300.0),
+                   "L_bat.i": (-300.0, 300.0), "wheel.F": (-5000.0, 5000.0)}
+
+
+def test_a_users_strategy_in_a_closed_loop(tmp_path):
+    closed = derive_control(ev_two_source(), strategy=FuelCellUpTo40("ems"), limits=STRATEGY_LIMITS).graph
+    with pytest.raises(ModelFileError, match=r"element 'ems': .*FuelCellUpTo40 is not a registered type: "
+                                             r"decorate the class with @emr\.register"):
+        closed.to_json()
+    control = derive_control(ev_two_source(), strategy=RegisteredFuelCellUpTo40("ems"), limits=STRATEGY_LIMITS)
+    back = Graph.load(control.graph.save(tmp_path / "user-strategy.json"))
+    assert type(back["ems"]) is RegisteredFuelCellUpTo40
+    inputs = {"ref.v": 11.0}
+    a, b = _run(control.graph, inputs, 0.1), _run(back, inputs, 0.1)
+    np.testing.assert_array_equal(b.data, a.data)
+    assert b.final("chassis.v") == a.final("chassis.v") > 0.0
