@@ -157,20 +157,20 @@ def controller(d, asm, x, preds, el) -> None:
         derivs["rf"] = "rate"
     spec.env.update({"_f": jit(fn), "PP": el.params.as_tuple()})
     # the state's range at equilibrium with a at the ends of its range: f(a_lo|hi, w, x) = 0,
-    # one secant step on x from the measurement (exact for an affine relation)
+    # one secant step on x through x = 0 and x = 1 (exact for an affine relation).  It reads
+    # no measurement of x: a static loop (emr.quasistatic) feeds that from the reference
     a0, a1 = bounds(carried, "p.lo", "p.hi")
-    reads = [n for n in base if n not in ("ref", "rate", "rate_in")]
+    reads = [n for n in base if n not in ("ref", "rate", "rate_in", "meas")]
     unbounded = ["-math.inf", "math.inf"]
     offer_range(asm, spec, x, info.unit, reads, tuple(
         finite_guard(a0, a1, end) + [
-            f"g0 = _f(PP, {call_expr(args, {**exprs, la: f'A{end}'})})",
-            "h = 1e-6 * (1.0 + abs(meas))",
-            f"g1 = _f(PP, {call_expr(args, {**exprs, la: f'A{end}', **_state_arg(args, x, 'meas + h')})})",
-            "s = (g1 - g0) / h",
+            f"g0 = _f(PP, {call_expr(args, {**exprs, la: f'A{end}', **_state_arg(args, x, '0.0')})})",
+            f"g1 = _f(PP, {call_expr(args, {**exprs, la: f'A{end}', **_state_arg(args, x, '1.0')})})",
+            "s = g1 - g0",
             # no stable equilibrium (undamped or unstable): the state can go anywhere
             "if not s < 0.0:",
             f"    return {unbounded[end]}",
-            "return meas - g0 / s"]
+            "return -g0 / s"]
         for end in (0, 1)))
     for s, expr in derivs.items():
         spec.add(f"d_{s}", base + ["q", "q_sat"], "\n    ".join(head + ["return " + expr]))

@@ -9,8 +9,9 @@ everything the chain above it can reach.  Each derived block that inverts a rela
 
 (the relations of a chain are monotonic in their path variable over a range).  An
 accumulation's controller gives the range of its state at equilibrium,
-:math:`f_X(a_{lo|hi}, w, x) = 0` solved for ``x`` by one secant step on the state (exact
-for the library's affine relations); an undamped accumulation (an inductor without
+:math:`f_X(a_{lo|hi}, w, x) = 0` solved for ``x`` by one secant step through ``x = 0``
+and ``x = 1`` (exact for the library's affine relations; it reads no measurement of
+``x``, which a static loop feeds from the reference); an undamped accumulation (an inductor without
 resistance, a chassis) can reach any state, and its range is unbounded.  A coupling
 adds its branches' ranges, :math:`y \\in \\sum_k a_k [y_{k,lo}, y_{k,hi}] + \\sum_{off}
 a_j y_j`.
