@@ -17,12 +17,9 @@ from .params import Params
 from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
 from . import modelfile, registry
 from .registry import register
-<<<<<<< HEAD
-from .saturation import SaturationWarning
-=======
 from .results import EnergyAudit, Result
+from .saturation import SaturationWarning
 from .stability import StepWarning
->>>>>>> h-results
 from .study import Case, Study, StudyError
 
 __version__ = "0.1.0"

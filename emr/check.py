@@ -121,15 +121,10 @@ def find_problems(graph) -> list[Problem]:
     vg = graph.variables()
     for target, source in graph.feeds.items():
         if source not in vg.alias:
-<<<<<<< HEAD
             problems.append(Problem(FEED, f"input '{target}' reads '{source}', which is no variable of the graph"
-                                    + _feed_hint(graph, vg, source), [target.split(".")[0]], [], [target, source]))
-=======
-            problems.append(Problem(FEED, f"input '{target}' reads '{source}', which is no variable of the graph; "
-                                    f"fix: feed it a variable of the graph (g.feed('{target}', 'element.variable')) "
-                                    "or add the element that computes it",
+                                    + _feed_hint(graph, vg, source) + f"; fix: feed it a variable of the graph "
+                                    f"(g.feed('{target}', 'element.variable')) or add the element that computes it",
                                     [target.split(".")[0]], [], [target, source]))
->>>>>>> h-results
     # a doubly imposed link leaves its received variables unaliased, so they form no false cycle:
     # loops elsewhere are still reported in the same error
     for loop in vg.algebraic_loops():
@@ -140,7 +135,6 @@ def find_problems(graph) -> list[Problem]:
     return problems
 
 
-<<<<<<< HEAD
 def _feed_hint(graph, vg, source: str) -> str:
     # name the element read from and what it has: a loss asked of an element without a
     # loss relation says which audit variables (and other variables) it does have
@@ -155,7 +149,8 @@ def _feed_hint(graph, vg, source: str) -> str:
         return (f": element '{name}' ({type(el).__name__}) has no '{local}' relation, {has} "
                 f"(its variables: {', '.join(own) or 'none'})")
     return f": element '{name}' ({type(el).__name__}) has the variables {', '.join(own) or 'none'}"
-=======
+
+
 def _store(domain, imposes: str) -> str:
     # an accumulation that imposes ``imposes``: the library's, or said in words
     q = domain.effort if imposes == EFFORT else domain.flow
@@ -234,7 +229,6 @@ def conflict_fix(graph, up: Tie, down: Tie, imposes: str, domain) -> str:
         return (f"merge them into one equivalent accumulation (Graph.resolve_conflicts() does it, keeping their "
                 f"stored energy), or {between}")
     return f"Graph.resolve_conflicts() cannot merge them ({obstacle}): merge them by hand, or {between}"
->>>>>>> h-results
 
 
 def report(graph) -> str:
