@@ -127,17 +127,18 @@ def limited_times(d, control, values: dict[str, float]) -> dict[str, tuple[float
     """``{element: (settling time [s], why)}`` for the outer loops asking faster than the limited chain below follows.
 
     An inner loop limited by the range its tuning input leaves (`inversion.rules.ranges`)
-    cannot follow any reference at its nominal speed: to cross the range of its state
-    :math:`[x_{lo}, x_{hi}]` it needs at least
+    cannot follow any reference at its nominal speed: to bring its state from
+    :math:`x_0` to the reference :math:`x_{ref}(0)` the loop around it asks at t = 0 it
+    needs at least
 
-    .. math:: T_{cross} = \\frac{x_{hi} - x_{lo}}{\\max(|f_X(a_{lo}, w, x_0)|, |f_X(a_{hi}, w, x_0)|)}
+    .. math:: T = \\frac{|x_{ref}(0) - x_0|}{\\max(|f_X(a_{lo}, w, x_0)|, |f_X(a_{hi}, w, x_0)|)}
 
     at the largest rate the ends of its output's range give (evaluated at t = 0, on
     ``values``).  An automatically tuned loop around it aiming faster than
     ``separation`` times that asks what the chain cannot give; its settling time is
     lengthened to it.
     """
-    from .rules.relations import rel_args, var_local
+    from .rules.relations import rel_args
 
     blocks = {b.name: b for b in control.blocks}
     feeds = control.graph.feeds
@@ -149,8 +150,9 @@ def limited_times(d, control, values: dict[str, float]) -> dict[str, tuple[float
         blk, el = b.element, d.graph.elements[b.inverts]
         x = (blk.loop or {}).get("state") or f"{b.inverts}.{b.relation[2:]}"
         a = b.reference_of[0]
-        reach = [values.get(f"{b.name}.{var_local(x)}_reach{k}") for k in (0, 1)]
-        if any(r is None or not math.isfinite(r) for r in reach):
+        asked = values.get(feeds.get(f"{b.name}.ref", ""))
+        x0 = values.get(x)
+        if asked is None or x0 is None or not math.isfinite(asked - x0):
             continue
         lo, hi = float(blk.params.lo), float(blk.params.hi)
         if f"{b.name}.rng0" in feeds:
@@ -167,7 +169,7 @@ def limited_times(d, control, values: dict[str, float]) -> dict[str, tuple[float
             except (ArithmeticError, TypeError, ValueError):
                 rates.append(0.0)
         best = max(rates)
-        span = abs(reach[1] - reach[0])
+        span = abs(asked - x0)
         if not best > 0 or not span > 0:
             continue
         cross = span / best
@@ -175,9 +177,9 @@ def limited_times(d, control, values: dict[str, float]) -> dict[str, tuple[float
         if need > outer.target_time * (1.0 + 1e-9):
             unit = d.variables.vars[x].unit
             out[outer.inverts] = (need, f"lengthened from {outer.target_time:.3g} s: the limited chain below "
-                                  f"('{b.name}') needs {cross:.3g} s to cross its range {min(reach):.4g}–"
-                                  f"{max(reach):.4g} {unit} at the {best:.4g} {unit}/s it reaches at t = 0, and the "
-                                  f"loop around it settles ×{d.separation:g} slower than that")
+                                  f"('{b.name}') needs {cross:.3g} s to bring '{x}' the {span:.4g} {unit} the loop "
+                                  f"around it asks at t = 0, at the {best:.4g} {unit}/s it reaches, and the loop "
+                                  f"around it settles ×{d.separation:g} slower than that")
     return out
 
 

@@ -193,6 +193,10 @@ def controller(d, asm, x, preds, el) -> None:
     asm.enclose(a, (ts, name))
 
 
+#: The law's output unit, storage coefficient × state / s, in the words of its domain.
+SIMPLER_UNITS = {"H·A/s": "V", "F·V/s": "A", "kg·m/s/s": "N", "kg·m²·rad/s/s": "N·m", "J/K·K/s": "W"}
+
+
 def _state_arg(args, x, expr) -> dict[str, str]:
     """``{local: expr}`` for the arguments of the relation that are the state ``x``."""
     return {local: expr for local, q in args if q == x}
@@ -211,7 +215,8 @@ def law_unit(el, x_unit: str) -> str:
     if "[" not in desc or "]" not in desc:
         return "-"
     c_unit = desc[desc.rindex("[") + 1:desc.rindex("]")].strip()
-    return f"{c_unit}·{x_unit}/s"
+    raw = f"{c_unit}·{x_unit}/s"
+    return SIMPLER_UNITS.get(raw, raw)
 
 
 def state_unit(state: str, q_unit: str, x_unit: str) -> str:
@@ -257,4 +262,4 @@ def _reference_rate(d, asm, spec, x, ts, states):
     return rate_expr, how
 
 
-__all__ = ["FILTER_RATIO", "anti_windup_note", "controller", "is_accumulation", "law_unit", "state_unit"]
+__all__ = ["FILTER_RATIO", "SIMPLER_UNITS", "anti_windup_note", "controller", "is_accumulation", "law_unit", "state_unit"]

@@ -145,12 +145,14 @@ def test_supercapacitor_charger_follows_its_voltage_ramp():
 
 
 def test_an_outer_loop_is_not_asked_faster_than_the_limited_chain_below_follows():
-    # a 0.5 H armature on 24 V: the current crosses its 0–80 A range in 80 / 48 = 1.67 s at best
+    # a 0.5 H armature on 24 V: the speed step asks the most current the chain reaches, 80 A, which
+    # takes 80 / 48 = 1.67 s at the 48 A/s the chopper gives
     with pytest.warns(InitialStateWarning):
         control = derive_control(fan_drive(inductance=0.5), objectives={"rotor.omega": 300.0}, tuning=["chop.m"],
                                  limits={"chop.m": (0.0, 1.0)})
     speed, current = control.block("ctl_rotor"), control.block("ctl_arm")
     assert speed.target_time == pytest.approx(10.0 * 80.0 / 48.0, rel=1e-3)
     assert current.target_time == pytest.approx(speed.target_time / 10.0)
-    assert speed.tuning_note.startswith("lengthened from 1 s: the limited chain below ('ctl_arm')")
+    assert speed.tuning_note.startswith("lengthened from 1 s: the limited chain below ('ctl_arm') needs 1.67 s "
+                                        "to bring 'arm.i' the 80 A")
     assert "lengthened from 1 s" in control.describe()

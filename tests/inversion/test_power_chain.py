@@ -58,3 +58,12 @@ def test_describe_says_why_each_path_was_chosen():
     text = control.describe()
     assert "why: the only path on the power chain (2 accumulation(s): L.i, chassis.v)" in text
     assert "refused: 1 path(s) through a variable of source 'bat'" in text
+
+
+def test_emr_control_shows_paths_limits_and_anti_windup(capsys):
+    from emr.cli import main
+
+    assert main(["control", "inversion.examples:dc_drive"]) == 0
+    out = capsys.readouterr().out
+    assert "why: " in out and "anti-windup: back-calculation" in out
+    assert "chop.m_ref limited to [0, 1] as given" in out
