@@ -5,7 +5,7 @@ Usage: python benchmarks/transport_day.py [--cycle FILE] [--dt S] [--method M] [
 1. The three-source truck (governed strategy, `models.truck`) over one whole C-WTVC at
    the fine step (Euler, 0.5 ms) and in the coarse mode (`models.truck.control.coarse`:
    the stack's double layer quasi-static, the current and bus loops static),
-   Euler (or ``--method rosenbrock``, the linearly implicit step) at ``--dt`` (50 ms by
+   Euler (or ``--method linear-implicit-euler``) at ``--dt`` (50 ms by
    default).  Printed: H2, battery Ah and the
    final SOCs of both, and their differences (targets: H2 within 1 %, Ah within 3 %,
    SOCs within 0.005).  ``--rk4`` also runs RK4 at 0.5 ms (the former default of
@@ -57,7 +57,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycle", default=str(HERE.parents[1] / "shared" / "cycles" / "c_wtvc.csv"))
     ap.add_argument("--dt", type=float, default=COARSE_DT, help="coarse step [s]")
-    ap.add_argument("--method", default="euler", choices=("euler", "rosenbrock"),
+    ap.add_argument("--method", default="euler", choices=("euler", "linear-implicit-euler"),
                     help="method of the coarse mode (docs/long_horizons.md)")
     ap.add_argument("--km", type=float, default=1000.0)
     ap.add_argument("--rk4", action="store_true")

@@ -330,8 +330,9 @@ def build_parser(describe: bool = True) -> argparse.ArgumentParser:
     p.add_argument("model", help=MODEL_HELP)
     p.add_argument("--dt", type=float, default=None, help=f"fixed step [s] (model's meta, else {d['dt']:g})")
     p.add_argument("--t-end", type=float, default=None, help=f"end time [s] (model's meta, else {d['t_end']:g})")
-    p.add_argument("--method", default=None, help=f"euler, rk4, rosenbrock or a scipy solve_ivp method (model's meta, else "
-                                                  f"{d['method']})")
+    p.add_argument("--method", default=None,
+                   help=f"euler, rk4, linear-implicit-euler or a scipy solve_ivp method (model's meta, else "
+                        f"{d['method']})")
     p.add_argument("--control", action="store_true",
                    help="derive the inversion-based control from the model's meta and run the closed loop")
     p.add_argument("--input", action="append", metavar="NAME=VALUE|NAME=@FILE.csv",

@@ -8,7 +8,7 @@ The generated module holds three functions over flat arrays:
   at its end (for logging);
 * ``_update(t, x, v, PS, DUE)`` — new values of the discrete states of the blocks due;
 * ``_loop(k0, k1, last, ...)`` — the whole fixed-step time loop (Euler, RK4 or the
-  linearly implicit Euler step ``"rosenbrock"``, which adds ``_jacobian``), logging and
+  linearly implicit Euler step ``"linear-implicit-euler"``, which adds ``_jacobian``), logging and
   the row at the end time included, so that compiled, it runs without returning to
   Python.
 
@@ -33,7 +33,7 @@ from .variables import ALGEBRAIC, DISCRETE, INPUT, STATE
 
 #: Fixed-step methods whose sampled blocks update at the end of the previous step (see
 #: `_loop_source`): one evaluation a step.
-SAMPLED_AT_END = ("euler", "rosenbrock")
+SAMPLED_AT_END = ("euler", "linear-implicit-euler")
 #: Steps between two evaluations of the Jacobian of the linearly implicit Euler step.
 JACOBIAN_EVERY = 10
 #: Relative finite-difference increment of the Jacobian's columns (about √ε of float64).
@@ -97,8 +97,8 @@ def _pairwise_sum(terms: list[str]) -> str:
 def generate(graph, vg, method: str, audit: bool = True, jacobian_every: int = JACOBIAN_EVERY):
     """Generate the loop source for ``graph``.
 
-    ``method`` is ``"euler"``, ``"rk4"`` or ``"rosenbrock"`` (linearly implicit Euler,
-    its Jacobian evaluated every ``jacobian_every`` steps: `_rosenbrock_increment`).
+    ``method`` is ``"euler"``, ``"rk4"`` or ``"linear-implicit-euler"`` (its Jacobian
+    evaluated every ``jacobian_every`` steps: `_linear_implicit_increment`).
 
     Returns
     -------
@@ -238,7 +238,7 @@ def generate(graph, vg, method: str, audit: bool = True, jacobian_every: int = J
     # the pasted Euler update: block b is due at step k + 1 when k % SAMPLE[b] == S - 1,
     # read off a counter r_b = k % SAMPLE[b]
     pasted = update_lines(lambda b: f"r{b} == S{b} - 1") if update else []
-    if method == "rosenbrock" and layout.nx:
+    if method == "linear-implicit-euler" and layout.nx:
         L += _jacobian_source(layout)
     L += _loop_source(method, layout, unpack, hoisted, seg, loop_body, stores, bool(update), pasted,
                       jacobian_every)
@@ -276,7 +276,7 @@ def _jacobian_source(layout: Layout) -> list[str]:
     ]
 
 
-def _rosenbrock_increment(nx: int, n: int, every: int) -> list[str]:
+def _linear_implicit_increment(nx: int, n: int, every: int) -> list[str]:
     """The linearly implicit Euler increment of the states, explicit for the audit rows.
 
     .. math:: x_{k+1} = x_k + \\Delta t\\,(I - \\Delta t\\,J)^{-1} f(t_k, x_k)
@@ -334,7 +334,7 @@ def _loop_source(method: str, layout: Layout, unpack: list[str], hoisted: list[s
     # r_b = k % SAMPLE[b], kept by counting for the same reason
     for b in range(nb):
         L += [f"    S{b} = SAMPLE[{b}]", f"    r{b} = k0 % S{b}"]
-    if method == "rosenbrock" and nx:
+    if method == "linear-implicit-euler" and nx:
         # M = (I - dt J)^-1, evaluated at the first step of every call and then every
         # jacobian_every steps
         L += [f"    MJ = np.empty(({nx}, {nx}))", "    jk = 0"]
@@ -409,7 +409,7 @@ def _loop_source(method: str, layout: Layout, unpack: list[str], hoisted: list[s
                 "            x[i] += dt * dx[i]",
             ]
         else:
-            L += _rosenbrock_increment(nx, n, jacobian_every)
+            L += _linear_implicit_increment(nx, n, jacobian_every)
     elif method == "rk4":
         # the stages differ only by their coefficients, so one loop body serves all four;
         # the sum k1 + 2 k2 + 2 k3 + k4 accumulates in W[1] in the order of the formula;

@@ -29,7 +29,12 @@ from .inputs import pack, to_table
 from .params import build_params
 from .results import Result
 
-FIXED = ("euler", "rk4", "rosenbrock")
+FIXED = ("euler", "rk4", "linear-implicit-euler")
+#: Former method names, refused with their new name: "rosenbrock" names a family of
+#: methods, mostly multi-stage and of higher order; this step is its one-stage, first-order
+#: member, with a Jacobian held over several steps.
+RENAMED = {"rosenbrock": ("linear-implicit-euler", "a linearly implicit Euler step, "
+                          "x_{k+1} = x_k + dt (I - dt J)^-1 f(t_k, x_k)")}
 ADAPTIVE = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 #: Log rows kept by default; a run logs every ``ceil(steps / DEFAULT_ROWS)`` steps.
 DEFAULT_ROWS = 20_000
@@ -46,12 +51,13 @@ class Simulation:
         The graph; it is checked first (`CausalityError` lists every problem).
     dt : float
         Fixed step [s]; for adaptive methods, the largest step (optional).
-    method : {"euler", "rk4", "rosenbrock"} or a `solve_ivp` method name
-        Integration method.  ``"rosenbrock"`` is the linearly implicit Euler step
+    method : {"euler", "rk4", "linear-implicit-euler"} or a `solve_ivp` method name
+        Integration method.  ``"linear-implicit-euler"`` is the linearly implicit Euler step
         :math:`x_{k+1} = x_k + \\Delta t\\,(I - \\Delta t\\,J)^{-1} f(t_k, x_k)`, the
         Jacobian :math:`J` of the states taken by finite differences of the compiled
         evaluation and held for ``jacobian_every`` steps: stable on stiff linear(ised)
-        modes far faster than the step, first order like Euler.
+        modes far faster than the step, first order like Euler.  Its former name
+        ``"rosenbrock"`` is refused with a `CompileError` giving the new one.
     engine : {"numba", "python"}
         Compiled loop or plain-Python reference loop (fixed steps only).
     audit : bool
@@ -63,7 +69,7 @@ class Simulation:
     max_wall_s : float
         Wall-clock limit of an adaptive run [s]; past it the run stops with what it has.
     jacobian_every : int
-        Steps between two evaluations of the Jacobian of ``"rosenbrock"`` (each costs
+        Steps between two evaluations of the Jacobian of ``"linear-implicit-euler"`` (each costs
         one evaluation of the graph per state and one inversion).
     cache : bool or None
         Keep the compiled loop on disk for the next process (`emr.cache`); None lets
@@ -93,6 +99,9 @@ class Simulation:
         graph.check()
         if isinstance(jacobian_every, bool) or not isinstance(jacobian_every, int) or jacobian_every < 1:
             raise CompileError(f"jacobian_every must be an integer >= 1 (got {jacobian_every!r})")
+        if isinstance(method, str) and method in RENAMED:
+            new, what = RENAMED[method]
+            raise CompileError(f"method {method!r} is now called {new!r} ({what})")
         if method not in FIXED + ADAPTIVE:
             raise CompileError(f"unknown method {method!r}: use one of {', '.join(FIXED + ADAPTIVE)}")
         if method in FIXED and (dt is None or not (dt > 0) or not math.isfinite(dt)):

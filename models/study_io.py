@@ -45,7 +45,7 @@ class Steps:
     dt : float
         Integration step [s].
     method : str
-        Fixed-step method of `emr.Graph.compile` (``"euler"``, ``"rk4"`` or ``"rosenbrock"``).
+        Fixed-step method of `emr.Graph.compile` (``"euler"``, ``"rk4"`` or ``"linear-implicit-euler"``).
     log_dt : float
         Logging period of the results [s].
     """

@@ -204,7 +204,7 @@ def test_adaptive_method_refused_on_non_smooth_graph():
 
 def test_compile_option_errors():
     g = accel_graph()
-    with pytest.raises(CompileError, match=r"unknown method 'rk5': use one of euler, rk4, rosenbrock, RK45"):
+    with pytest.raises(CompileError, match=r"unknown method 'rk5': use one of euler, rk4, linear-implicit-euler, RK45"):
         g.compile(dt=1e-3, method="rk5")
     with pytest.raises(CompileError, match=r"method 'euler' needs a fixed step dt > 0 s \(got None\)"):
         g.compile(method="euler")
