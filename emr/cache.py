@@ -32,6 +32,8 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 #: Bumped when the layout of an entry changes.
 FORMAT = "1"
 ENV_DIR = "EMR_CACHE_DIR"
@@ -166,17 +168,13 @@ def _feed(h, obj, seen: set[int], depth: int = 0) -> None:
             h.update(repr(k).encode())
             _feed(h, obj[k], seen, depth + 1)
         return
-    try:
-        import numpy as np
-        if isinstance(obj, np.ndarray):
-            h.update(f"<ndarray {obj.dtype} {obj.shape}>".encode())
-            h.update(np.ascontiguousarray(obj).tobytes())
-            return
-        if isinstance(obj, np.generic):
-            h.update(f"<{type(obj).__name__} {obj!r}>".encode())
-            return
-    except ImportError:  # pragma: no cover - numpy is a dependency
-        pass
+    if isinstance(obj, np.ndarray):
+        h.update(f"<ndarray {obj.dtype} {obj.shape}>".encode())
+        h.update(np.ascontiguousarray(obj).tobytes())
+        return
+    if isinstance(obj, np.generic):
+        h.update(f"<{type(obj).__name__} {obj!r}>".encode())
+        return
     text = repr(obj)
     # a repr holding an address changes in every process: the type alone then
     h.update(f"<{type(obj).__module__}.{type(obj).__qualname__}"

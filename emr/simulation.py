@@ -483,11 +483,9 @@ class Simulation:
         ns = self._ns
         bar = None
         if progress and n_steps >= 2:
-            try:
-                from tqdm import tqdm
-                bar = tqdm(total=n_steps, unit="step", unit_scale=True, desc=self.graph.name)
-            except ImportError:  # pragma: no cover - tqdm is a dependency
-                bar = None
+            from tqdm import tqdm  # a dependency (pyproject.toml), needed only once a bar is shown
+
+            bar = tqdm(total=n_steps, unit="step", unit_scale=True, desc=self.graph.name)
         # about a hundred updates of the bar, each compiled call long enough to cost nothing
         chunk = min(CHUNK, max(10_000, n_steps // 100)) if bar is not None else n_steps
         tw = time.perf_counter()

@@ -526,11 +526,10 @@ def _cores() -> int:
 
 def _connect(scheduler, n: int, cluster_options: dict):
     """A Dask client for ``scheduler`` and the cluster started for it (None if given)."""
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:  # pragma: no cover - a dependency
-        raise StudyError("scheduler 'dask' needs the 'distributed' package (pip install 'dask[distributed]')") \
-            from None
+    # a dependency (pyproject.toml: dask[distributed]), imported at the first Dask run rather
+    # than with emr: importing it takes about a second
+    from distributed import Client, LocalCluster
+
     if isinstance(scheduler, Client):
         return scheduler, None
     if scheduler == "dask":
@@ -560,7 +559,7 @@ def connect(scheduler, workers: int | None = None, **cluster_options):
     Raises
     ------
     StudyError
-        An unknown scheduler, an unreachable address, no ``distributed`` package.
+        An unknown scheduler, an unreachable address.
     """
     return _connect(scheduler, workers or _cores(), cluster_options)
 
