@@ -14,7 +14,7 @@ bound over the eigenvalues :math:`\\lambda_i` of the Jacobian
 :math:`\\mathrm{Re}\\,\\lambda \\ge 0` (a mode that grows or oscillates undamped in the
 model itself) set no bound.
 
-:math:`J` is taken as ``method="rosenbrock"`` takes it in the generated loop
+:math:`J` is taken as ``method="linear-implicit-euler"`` takes it in the generated loop
 (`emr.codegen._jacobian_source`): forward differences of the generated evaluation
 ``_eval`` with the increment :math:`h_j = \\sqrt{\\epsilon}\\,\\max(|x_j|, 1)`
 (`emr.codegen.JAC_REL_STEP`), the discrete states as they are.  A second set of
@@ -187,9 +187,9 @@ class StepEstimate:
         where = f"eigenvalue λ = {lam_text} 1/s of the states' Jacobian at t = {self.t:.6g} s" + (
             f", mostly state '{self.state}'" if self.state else "")
         name = NAMES[self.method]
-        other = "method='rosenbrock'"
+        other = "method='linear-implicit-euler'"
         if self.method == "euler" and self.rk4_dt is not None and self.dt <= self.rk4_dt:
-            other = f"method='rk4' (stable to ≈ {self.rk4_dt:.3g} s) or 'rosenbrock'"
+            other = f"method='rk4' (stable to ≈ {self.rk4_dt:.3g} s) or 'linear-implicit-euler'"
         if self.exceeds:
             return (f"dt = {self.dt:g} s exceeds {name}'s stable step ≈ {self.stable_dt:.3g} s ({where}): use "
                     f"dt ≤ {self.advice:.2g} s or {other} (linearly implicit, stable on stiff modes)")

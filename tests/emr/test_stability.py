@@ -72,7 +72,7 @@ def test_a_blow_up_names_the_stable_step_from_the_jacobian(method, bound, name):
     assert f"dt = 0.0003 s exceeds {name}'s stable step ≈ {err.stable_dt:.3g} s" in text
     assert "eigenvalue λ = -1e+04 1/s of the states' Jacobian" in text
     # 0.3 ms is beyond RK4's bound too: only the implicit step is offered
-    assert f"use dt ≤ {0.00017 if method == 'euler' else 0.00025:.2g} s or method='rosenbrock'" in text
+    assert f"use dt ≤ {0.00017 if method == 'euler' else 0.00025:.2g} s or method='linear-implicit-euler'" in text
     # the message still names where it stopped, and the rows computed are kept
     assert text.startswith("graph 'rc': run stopped at t = ") and "state 'C.u' of element 'C' became non-finite" in text
     assert text.endswith("the rows computed so far are in error.result")
@@ -95,7 +95,7 @@ def test_the_damped_oscillation_of_a_stiff_rlc():
     assert "± " in str(info.value) and "i 1/s of the states' Jacobian" in str(info.value)
     assert "mostly state 'L.i'" in str(info.value) or "mostly state 'C.u'" in str(info.value)
     # RK4 is no cure at 5 ms either: only the implicit step is offered
-    assert "or method='rosenbrock' (linearly implicit" in str(info.value) and "'rk4'" not in str(info.value)
+    assert "or method='linear-implicit-euler' (linearly implicit" in str(info.value) and "'rk4'" not in str(info.value)
     # RK4's bound, on the ray of λ: |R(λ h)| = 1 there, and below 1 just inside
     h, z = stable_step(lam, "rk4")
     assert abs(amplification("rk4", z * h)) == pytest.approx(1.0, abs=1e-9)
@@ -105,16 +105,16 @@ def test_the_damped_oscillation_of_a_stiff_rlc():
 def test_compile_warns_when_the_step_exceeds_it_at_the_initial_state():
     with pytest.warns(StepWarning, match=r"graph 'rc' at its initial state: dt = 0.0003 s exceeds Euler's stable "
                                          r"step ≈ 0.0002 s \(eigenvalue λ = -1e\+04 1/s of the states' Jacobian at "
-                                         r"t = 0 s, mostly state 'C.u'\): use dt ≤ 0.00018 s or method='rosenbrock'"):
+                                         r"t = 0 s, mostly state 'C.u'\): use dt ≤ 0.00018 s or method='linear-implicit-euler'"):
         rc().compile(dt=3e-4, method="euler", engine="python")
     # between Euler's bound and RK4's, RK4 is offered with its own
     with pytest.warns(StepWarning, match=r"dt = 0.00025 s exceeds Euler's stable step ≈ 0.0002 s .*: use dt ≤ "
-                                         r"0.00018 s or method='rk4' \(stable to ≈ 0.000279 s\) or 'rosenbrock'"):
+                                         r"0.00018 s or method='rk4' \(stable to ≈ 0.000279 s\) or 'linear-implicit-euler'"):
         rc().compile(dt=2.5e-4, method="euler", engine="python")
     with warnings.catch_warnings():
         warnings.simplefilter("error", StepWarning)
         rc().compile(dt=1e-4, method="euler", engine="python")  # within: no word
-        rc().compile(dt=3e-4, method="rosenbrock", engine="python")  # implicit: no bound
+        rc().compile(dt=3e-4, method="linear-implicit-euler", engine="python")  # implicit: no bound
         rc().compile(dt=2.5e-4, method="rk4", engine="python")
 
 
