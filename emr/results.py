@@ -142,6 +142,8 @@ class Result:
     name: canonical, an alias such as a received variable, a fed input).  `names` are the
     columns of ``data``; `aliases` the other names ``res[...]`` takes, each the same
     column as its canonical variable (``bat.i`` is the current the inductor imposes).
+    `saturations` lists the stretches where a control block's output sat at its limit
+    longer than its loop's settling time (`emr.saturation`; empty for a result read back).
     """
 
     def __init__(self, sim, data: np.ndarray, info: dict):
@@ -150,6 +152,7 @@ class Result:
         self.layout = sim.layout if sim is not None else None
         self.data = data
         self.info = dict(info)
+        self.saturations: list[dict] = []
         self._audit: dict[str, int] | None = None
         # a result read from a file has no simulation: what it needs was saved (`_Saved`)
         self._saved: _Saved | None = None

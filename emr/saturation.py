@@ -6,7 +6,7 @@ the settling time of the loop it lies inside).  After a run, every stretch of ti
 where an output differs from its unlimited value is a saturation; one longer than the
 loop's settling time means the loop did not follow its reference during it, and a
 `SaturationWarning` names the block, the output, the limit and the times (once per
-block and run).  `Result.info["saturations"]` lists every such stretch.
+block and run).  `Result.saturations` lists every such stretch.
 
 The check reads the logged rows, so its resolution is the log's (about
 `emr.simulation.DEFAULT_ROWS` rows a run).

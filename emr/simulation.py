@@ -534,7 +534,7 @@ class Simulation:
         res = Result(self, LOG if row == LOG.shape[0] else LOG[:row].copy(), info)
         if status:
             self._raise_nonfinite(res, t_last, x, v, tables)
-        res.info["saturations"] = warn_saturations(self.graph, res)
+        res.saturations = warn_saturations(self.graph, res)
         return res
 
     def _last_finite_step(self, res, tables):

@@ -9,10 +9,11 @@ every hold at the value its variable takes at t = 0.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
-from emr import Var
+from emr import StepWarning, Var
 from emr.errors import EMRError
 from emr.inputs import to_table
 
@@ -97,7 +98,10 @@ def settle_holds(closed, obj_source, start, initial):
     held = [(el, z) for el in closed.elements.values() for z in el.discrete
             if el.kind.startswith("inversion-")]
     # the sample times do not matter for one evaluation: a step that divides them all
-    sim = closed.compile(dt=_common_step(closed), method="euler", engine="python", audit=False)
+    with warnings.catch_warnings():
+        # one evaluation at t = 0, no run: the step's stability is no concern here
+        warnings.simplefilter("ignore", StepWarning)
+        sim = closed.compile(dt=_common_step(closed), method="euler", engine="python", audit=False)
     vg = sim.vg
     inputs = {}
     for q in sim.inputs:

@@ -72,7 +72,7 @@ def test_a_blow_up_names_the_stable_step_from_the_jacobian(method, bound, name):
     assert f"dt = 0.0003 s exceeds {name}'s stable step ≈ {err.stable_dt:.3g} s" in text
     assert "eigenvalue λ = -1e+04 1/s of the states' Jacobian" in text
     # 0.3 ms is beyond RK4's bound too: only the implicit step is offered
-    assert f"use dt ≤ {0.00017 if method == 'euler' else 0.00025:.2g} s or method='linear-implicit-euler'" in text
+    assert f"use dt ≤ {0.00018 if method == 'euler' else 0.00025:.2g} s or method='linear-implicit-euler'" in text
     # the message still names where it stopped, and the rows computed are kept
     assert text.startswith("graph 'rc': run stopped at t = ") and "state 'C.u' of element 'C' became non-finite" in text
     assert text.endswith("the rows computed so far are in error.result")

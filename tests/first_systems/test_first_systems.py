@@ -54,7 +54,7 @@ def test_ebike_says_when_it_cannot_follow(bike):
     control, res, sat = bike
     # while the reference holds 0, the rider's 8 N·m moves the bike and the motor cannot brake at rest
     assert any("ctl_chassis" in str(w.message) and "held at its limit" in str(w.message) for w in sat)
-    s = next(s for s in res.info["saturations"] if s["block"] == "ctl_chassis")
+    s = next(s for s in res.saturations if s["block"] == "ctl_chassis")
     assert s["start_s"] == 0.0 and 5.0 < s["end_s"] < 12.0
     # the speed loop's output is limited by the range carried up from chop.m ∈ [0, 1]
     blk = control.block("ctl_chassis")
