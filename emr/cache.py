@@ -21,19 +21,25 @@ clear`` manage the folder.
 """
 from __future__ import annotations
 
+import dis
+import functools
 import hashlib
 import importlib.util
+import inspect
 import os
 import shutil
 import sys
+import threading
 import types
 import uuid
 import warnings
+from collections import OrderedDict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-#: Bumped when the layout of an entry changes.
-FORMAT = "1"
+#: Bumped when the layout of an entry, or what its key covers, changes.
+FORMAT = "2"
 ENV_DIR = "EMR_CACHE_DIR"
 ENV_SWITCH = "EMR_CACHE"
 _PREFIX = "emr_loop_"
@@ -81,7 +87,7 @@ def versions() -> dict[str, str]:
             "numpy": numpy.__version__, "python": sys.version, "format": FORMAT}
 
 
-def key(source: str, functions: dict[str, Any], options: str = "") -> str:
+def key(source: str, functions: dict[str, Any], options: str = "", opaque: list | None = None) -> str:
     """The key of a loop: a SHA-256 of its source, its functions and the versions.
 
     Parameters
@@ -90,83 +96,140 @@ def key(source: str, functions: dict[str, Any], options: str = "") -> str:
         Generated source.
     functions : dict of str to callable
         Every global name the source calls, with what it is bound to (plain functions or
-        numba dispatchers); their code is followed through the globals they read.
+        numba dispatchers); their code is followed through the globals they read (see
+        `fingerprint`).
     options : str
         Compile options (numba flags) that change the machine code.
+    opaque : list, optional
+        When given, every object the key could only name (a class, an object whose
+        ``repr`` holds an address) is appended to it: two such objects of one name are not
+        told apart by the key, so an in-memory cache adds their identities (`emr.jit`).
     """
     h = hashlib.sha256()
     for name, value in sorted(versions().items()):
         h.update(f"{name}={value}\n".encode())
     h.update(options.encode() + b"\n")
     h.update(source.encode())
-    seen: set[int] = set()
+    feeder = _Feeder(h, opaque)
     for name in sorted(functions):
         h.update(f"\n{name}:".encode())
-        _feed(h, functions[name], seen)
+        feeder.feed(functions[name])
     return h.hexdigest()
 
 
-def fingerprint(obj: Any) -> str:
-    """SHA-256 of what ``obj`` computes (see `key`): its code and what that code reads."""
+def fingerprint(obj: Any, opaque: list | None = None) -> str:
+    """SHA-256 of what ``obj`` computes: its code and everything that code reaches.
+
+    Functions and numba dispatchers (with their options) count by their bytecode,
+    constants, names, defaults and closure cells, and by every global their code reads,
+    recursively, attribute chains included: ``mod.f``, ``Cls.f`` and ``mod.Cls.f`` count
+    by what ``f`` is, not by its name.  A `functools.partial` counts by its function, its
+    arguments and its keywords; a bound method by its function and its object.  Arrays
+    and tuples count by their content, simple constants by value, modules and classes by
+    name.  A function reached twice (recursion, a cycle of helpers) is followed once.
+
+    Parameters
+    ----------
+    obj : object
+        Usually a function or a numba dispatcher.
+    opaque : list, optional
+        Filled as in `key`.
+    """
     h = hashlib.sha256()
-    _feed(h, obj, set())
+    _Feeder(h, opaque).feed(obj)
     return h.hexdigest()
 
 
-def _feed(h, obj, seen: set[int], depth: int = 0) -> None:
-    # functions and dispatchers by their code and the globals it reads, recursively;
-    # values by their content; anything else by its type (and repr when that is stable)
-    if depth > 50:
-        h.update(b"<deep>")
-        return
-    py_func = getattr(obj, "py_func", None)
-    if py_func is not None and isinstance(py_func, types.FunctionType):
-        opts = getattr(obj, "targetoptions", {})
-        h.update(f"<dispatcher {sorted((k, repr(v)) for k, v in opts.items())}>".encode())
-        obj = py_func
-    if isinstance(obj, (staticmethod, classmethod)):
-        obj = obj.__func__
-    if isinstance(obj, types.FunctionType):
-        h.update(f"<function {obj.__module__}.{obj.__qualname__}>".encode())
-        if id(obj) in seen:
+_MISSING = object()
+#: Instructions that extend a chain of attribute reads (``LOAD_METHOD`` before Python
+#: 3.12, ``LOAD_ATTR`` always); a chain starts at a global or a closure cell.
+_CHAIN_LINK = frozenset({"LOAD_ATTR", "LOAD_METHOD"})
+#: Beyond this nesting an object counts by a marker: deep data is no code.
+_MAX_DEPTH = 50
+
+
+class _Feeder:
+    # one walk over what a set of functions reaches: ``seen`` numbers every function,
+    # partial and mutable container met, so that one reached twice (a cycle) is fed once
+    # and then by its number, which keeps the hash the same in every process
+    def __init__(self, h, opaque: list | None):
+        self.h = h
+        self.seen: dict[int, int] = {}
+        self.opaque = opaque
+
+    def _first(self, obj) -> bool:
+        k = self.seen.get(id(obj))
+        if k is not None:
+            self.h.update(f"<seen {k}>".encode())
+            return False
+        self.seen[id(obj)] = len(self.seen)
+        return True
+
+    def _name_only(self, obj, text: str) -> None:
+        self.h.update(text.encode())
+        if self.opaque is not None:
+            self.opaque.append(obj)
+
+    def feed(self, obj, depth: int = 0) -> None:
+        # functions and dispatchers by their code and what it reads, recursively; values
+        # by their content; anything else by its type (and repr when that is stable)
+        h = self.h
+        if depth > _MAX_DEPTH:
+            h.update(b"<deep>")
             return
-        seen.add(id(obj))
-        names: list[str] = []
-        _feed_code(h, obj.__code__, names)
-        _feed(h, obj.__defaults__, seen, depth + 1)
-        for cell in obj.__closure__ or ():
-            try:
-                _feed(h, cell.cell_contents, seen, depth + 1)
-            except ValueError:  # an empty cell
-                h.update(b"<empty cell>")
-        glb = obj.__globals__
-        for name in sorted(set(names)):
-            if name in glb:
-                h.update(f"<global {name}>".encode())
-                _feed(h, glb[name], seen, depth + 1)
-        return
-    if obj is None or isinstance(obj, (bool, int, float, complex, str, bytes)):
-        h.update(f"<{type(obj).__name__} {obj!r}>".encode())
-        return
-    if isinstance(obj, types.ModuleType):
-        h.update(f"<module {obj.__name__}>".encode())
-        return
-    if isinstance(obj, type):
-        h.update(f"<class {obj.__module__}.{obj.__qualname__}>".encode())
-        return
-    if isinstance(obj, (tuple, list, frozenset, set)):
-        items = sorted(obj, key=repr) if isinstance(obj, (set, frozenset)) else obj
-        h.update(f"<{type(obj).__name__} {len(items)}>".encode())
-        for item in items:
-            _feed(h, item, seen, depth + 1)
-        return
-    if isinstance(obj, dict):
-        h.update(f"<dict {len(obj)}>".encode())
-        for k in sorted(obj, key=repr):
-            h.update(repr(k).encode())
-            _feed(h, obj[k], seen, depth + 1)
-        return
-    try:
+        py_func = getattr(obj, "py_func", None)
+        if py_func is not None and isinstance(py_func, types.FunctionType):
+            opts = getattr(obj, "targetoptions", {})
+            h.update(f"<dispatcher {sorted((k, repr(v)) for k, v in opts.items())}>".encode())
+            obj = py_func
+        if isinstance(obj, (staticmethod, classmethod)):
+            obj = obj.__func__
+        if isinstance(obj, property):
+            h.update(b"<property>")
+            obj = obj.fget
+        if isinstance(obj, types.FunctionType):
+            h.update(f"<function {obj.__module__}.{obj.__qualname__}>".encode())
+            if self._first(obj):
+                self._function(obj, depth)
+            return
+        if isinstance(obj, functools.partial):
+            h.update(b"<partial>")
+            if self._first(obj):
+                self.feed(obj.func, depth + 1)
+                self.feed(obj.args, depth + 1)
+                self.feed(obj.keywords, depth + 1)
+            return
+        if isinstance(obj, types.MethodType):
+            h.update(b"<method>")
+            self.feed(obj.__func__, depth + 1)
+            self.feed(obj.__self__, depth + 1)
+            return
+        if obj is None or isinstance(obj, (bool, int, float, complex, str, bytes)):
+            h.update(f"<{type(obj).__name__} {obj!r}>".encode())
+            return
+        if isinstance(obj, types.ModuleType):
+            # by name: what the code reads of it is followed as a chain (`_function`)
+            h.update(f"<module {obj.__name__}>".encode())
+            return
+        if isinstance(obj, type):
+            self._name_only(obj, f"<class {obj.__module__}.{obj.__qualname__}>")
+            return
+        if isinstance(obj, (tuple, list, frozenset, set)):
+            if not isinstance(obj, tuple) and not self._first(obj):
+                return
+            items = sorted(obj, key=repr) if isinstance(obj, (set, frozenset)) else obj
+            h.update(f"<{type(obj).__name__} {len(items)}>".encode())
+            for item in items:
+                self.feed(item, depth + 1)
+            return
+        if isinstance(obj, dict):
+            if not self._first(obj):
+                return
+            h.update(f"<dict {len(obj)}>".encode())
+            for k in sorted(obj, key=repr):
+                h.update(repr(k).encode())
+                self.feed(obj[k], depth + 1)
+            return
         import numpy as np
         if isinstance(obj, np.ndarray):
             h.update(f"<ndarray {obj.dtype} {obj.shape}>".encode())
@@ -175,24 +238,213 @@ def _feed(h, obj, seen: set[int], depth: int = 0) -> None:
         if isinstance(obj, np.generic):
             h.update(f"<{type(obj).__name__} {obj!r}>".encode())
             return
-    except ImportError:  # pragma: no cover - numpy is a dependency
-        pass
-    text = repr(obj)
-    # a repr holding an address changes in every process: the type alone then
-    h.update(f"<{type(obj).__module__}.{type(obj).__qualname__}"
-             f"{'' if ' at 0x' in text else ' ' + text}>".encode())
+        text = repr(obj)
+        kind = f"{type(obj).__module__}.{type(obj).__qualname__}"
+        if " at 0x" in text:
+            # a repr holding an address changes in every process: the type alone then
+            self._name_only(obj, f"<{kind}>")
+        else:
+            h.update(f"<{kind} {text}>".encode())
+
+    def _function(self, fn: types.FunctionType, depth: int) -> None:
+        h = self.h
+        names: list[str] = []
+        chains: set[tuple[str, ...]] = set()
+        _feed_code(h, fn.__code__, names, chains, top=True)
+        self.feed(fn.__defaults__, depth + 1)
+        self.feed(fn.__kwdefaults__, depth + 1)
+        cells = {}
+        for name, cell in zip(fn.__code__.co_freevars, fn.__closure__ or ()):
+            try:
+                cells[name] = cell.cell_contents
+            except ValueError:  # an empty cell
+                h.update(b"<empty cell>")
+                continue
+            self.feed(cells[name], depth + 1)
+        glb = fn.__globals__
+        for name in sorted(set(names)):
+            if name in glb:
+                h.update(f"<global {name}>".encode())
+                self.feed(glb[name], depth + 1)
+        # attribute chains: what ``mod.f`` or ``Cls.f`` is, not only the name of ``mod``
+        for chain in sorted(chains):
+            root, *attrs = chain
+            # a chain's root is a cell of this function (its name in co_freevars,
+            # marked by a leading '.') or one of its globals
+            obj = cells.get(root[1:], _MISSING) if root.startswith(".") else glb.get(root, _MISSING)
+            if obj is _MISSING:
+                continue  # a builtin, or a global not defined yet: fed by name above
+            h.update(f"<chain {'.'.join(chain)}>".encode())
+            for attr in attrs:
+                obj = _attribute(obj, attr)
+                if obj is _MISSING:
+                    h.update(b"<missing>")
+                    break
+                self.feed(obj, depth + 1)
 
 
-def _feed_code(h, code: types.CodeType, names: list[str]) -> None:
+def _attribute(obj, name: str):
+    # the attribute as the code would read it, without running a property or a module's
+    # __getattr__ (an import) to get it
+    try:
+        value = inspect.getattr_static(obj, name, _MISSING)
+    except Exception:  # an object whose attributes cannot be inspected
+        return _MISSING
+    if isinstance(value, (staticmethod, classmethod)):
+        return value.__func__
+    return value
+
+
+def _feed_code(h, code: types.CodeType, names: list[str], chains: set, top: bool) -> None:
     h.update(code.co_code)
     h.update(repr((code.co_argcount, code.co_kwonlyargcount, code.co_flags, code.co_varnames,
                    code.co_names, code.co_freevars)).encode())
     names.extend(code.co_names)
+    chains.update(_chains(code, top))
     for const in code.co_consts:
         if isinstance(const, types.CodeType):
-            _feed_code(h, const, names)
+            _feed_code(h, const, names, chains, top=False)
         else:
             h.update(f"<const {type(const).__name__} {const!r}>".encode())
+
+
+def _chains(code: types.CodeType, top: bool) -> set[tuple[str, ...]]:
+    # the attribute chains read by ``code``: a global or a cell followed by attribute
+    # reads (``mod.sub.f`` is LOAD_GLOBAL mod, LOAD_ATTR sub, LOAD_ATTR/LOAD_METHOD f).
+    # A cell is only known in the function's own code (``top``), not in nested code,
+    # whose cells are locals of the function
+    out: set[tuple[str, ...]] = set()
+    current: list[str] = []
+    free = set(code.co_freevars)
+    for ins in dis.get_instructions(code):
+        if ins.opname in _CHAIN_LINK and current:
+            current.append(ins.argval)
+            continue
+        if len(current) > 1:
+            out.add(tuple(current))
+        current = []
+        if ins.opname == "LOAD_GLOBAL":
+            current = [ins.argval]
+        elif ins.opname == "LOAD_DEREF" and top and ins.argval in free:
+            current = ["." + ins.argval]
+    if len(current) > 1:
+        out.add(tuple(current))
+    return out
+
+
+# --- in-memory caches ----------------------------------------------------------------
+class LRU:
+    """A bounded in-memory cache: beyond ``maxsize`` entries the least recently used goes.
+
+    Every module-level cache of emr (and of the packages built on it) is one of these,
+    or registers how to empty it with `register_memory`, so that `clear_memory`
+    (``emr.clear_caches()``) empties them all.  Safe to use from several threads.
+
+    Parameters
+    ----------
+    name : str
+        Name under which `clear_memory` reports it (``"emr.jit.build"``).
+    maxsize : int
+        Most entries kept.
+    register : bool
+        Register it for `clear_memory` (a cache made for a test need not be).
+    """
+
+    def __init__(self, name: str, maxsize: int, register: bool = True):
+        if maxsize < 1:
+            raise ValueError(f"cache '{name}': maxsize must be at least 1, not {maxsize}")
+        self.name = name
+        self.maxsize = maxsize
+        self._data: OrderedDict = OrderedDict()
+        self._lock = threading.RLock()
+        if register:
+            register_memory(name, self.clear, self.__len__)
+
+    def get(self, key, default=None):
+        """The value of ``key`` (now the most recently used), or ``default``."""
+        with self._lock:
+            if key not in self._data:
+                return default
+            self._data.move_to_end(key)
+            return self._data[key]
+
+    def __getitem__(self, key):
+        value = self.get(key, _MISSING)
+        if value is _MISSING:
+            raise KeyError(key)
+        return value
+
+    def __setitem__(self, key, value) -> None:
+        with self._lock:
+            self._data[key] = value
+            self._data.move_to_end(key)
+            while len(self._data) > self.maxsize:
+                self._data.popitem(last=False)
+
+    def __contains__(self, key) -> bool:
+        with self._lock:
+            return key in self._data
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._data)
+
+    def values(self) -> list:
+        """The values, least recently used first (a copy)."""
+        with self._lock:
+            return list(self._data.values())
+
+    def clear(self) -> int:
+        """Empty it; returns how many entries there were."""
+        with self._lock:
+            n = len(self._data)
+            self._data.clear()
+            return n
+
+    def __repr__(self) -> str:
+        return f"LRU({self.name!r}, {len(self)}/{self.maxsize})"
+
+
+# name → (clear, size): one entry per registered cache, all made at import time, so
+# bounded by the number of caches in the code
+_MEMORY: dict[str, tuple[Callable[[], Any], Callable[[], int]]] = {}
+
+
+def register_memory(name: str, clear: Callable[[], Any], size: Callable[[], int] | None = None) -> None:
+    """Register an in-memory cache with `clear_memory`.
+
+    A package built on emr (`inversion`) registers its own caches here: emr does not
+    import it.
+
+    Parameters
+    ----------
+    name : str
+        Name of the cache (``"inversion.law.unit_settling"``); registering a name again
+        replaces the former entry (a module imported again).
+    clear : callable
+        Empties the cache (``functools.lru_cache``'s ``cache_clear``, `LRU.clear`).
+    size : callable, optional
+        Its number of entries (``lambda: f.cache_info().currsize``).
+    """
+    _MEMORY[name] = (clear, size or (lambda: 0))
+
+
+def memory_info() -> dict[str, int]:
+    """The number of entries of every registered in-memory cache, by name."""
+    return {name: size() for name, (_, size) in sorted(_MEMORY.items())}
+
+
+def clear_memory() -> dict[str, int]:
+    """Empty every registered in-memory cache (compiled loops, dispatchers, derived helpers).
+
+    What was compiled is compiled again at its next use (from the disk cache when it is
+    on).  Objects already made (a compiled `emr.simulation.Simulation`) keep what they
+    hold.  Returns the number of entries each cache held, by name.
+    """
+    before = memory_info()
+    for clear, _ in list(_MEMORY.values()):
+        clear()
+    return before
 
 
 # --- entries ------------------------------------------------------------------------
@@ -285,8 +537,10 @@ def clear() -> int:
 
 
 __all__ = [
+    "LRU",
     "CacheWarning",
     "clear",
+    "clear_memory",
     "enabled",
     "fingerprint",
     "folder",
@@ -294,7 +548,9 @@ __all__ = [
     "key",
     "load_module",
     "loops_folder",
+    "memory_info",
     "module_path",
     "purge",
+    "register_memory",
     "versions",
 ]

@@ -12,10 +12,10 @@ from __future__ import annotations
 import hashlib
 import linecache
 import warnings
-from collections import OrderedDict
 
 import numpy as np
 
+from .cache import LRU
 from .errors import CompileError
 from .inputs import segment
 
@@ -125,20 +125,29 @@ def build(source: str, relations: dict, compiled: bool, *, name: str = "graph", 
     from . import cache as disk
 
     on_disk = disk.enabled(cache)
-    key = (source, on_disk, types, tuple(sorted((name, id(fn)) for name, fn in relations.items())))
+    # keyed by what the loop computes, not by the relation objects: a relation whose code
+    # was replaced in place (IPython's autoreload), or a helper it reaches edited, is a new
+    # key; the same relations made again (a graph built anew) are the same key.  Objects
+    # the key only names (`emr.cache.key`'s ``opaque``) add their identities
+    opaque: list = []
+    loop_key = disk.key(text, {"_segment": segment, **relations}, _options(types), opaque)
+    key = (loop_key, on_disk, tuple(id(o) for o in opaque))
     hit = _BUILD_CACHE.get(key)
     if hit is not None:
-        _BUILD_CACHE.move_to_end(key)
         return dict(hit[0])
-    ns = _jit(text, relations, label, base, on_disk, types)
-    # the relations are kept with the entry so that their ids stay theirs
-    _BUILD_CACHE[key] = (dict(ns), tuple(relations.values()))
-    while len(_BUILD_CACHE) > BUILD_CACHE_SIZE:
-        _BUILD_CACHE.popitem(last=False)
+    ns = _jit(text, relations, label, base, on_disk, types, loop_key)
+    # the named objects are kept with the entry so that their ids stay theirs
+    _BUILD_CACHE[key] = (dict(ns), tuple(relations.values()), tuple(opaque))
     return ns
 
 
-def _jit(text, relations, label, base, on_disk, types=""):
+def _options(types: str) -> str:
+    # the numba options of the loop and its relations, and the argument types it is
+    # compiled for: part of its key
+    return repr((OUTER, INNER, RELATION, types))
+
+
+def _jit(text, relations, label, base, on_disk, types="", loop_key=None):
     import numba
 
     from . import cache as disk
@@ -150,8 +159,8 @@ def _jit(text, relations, label, base, on_disk, types=""):
     env.update({name: _called(fn) for name, fn in relations.items()})
     entry = None
     if on_disk:
-        loop_key = disk.key(text, {"_segment": segment, **relations},
-                            repr((OUTER, INNER, RELATION, types)))
+        if loop_key is None:
+            loop_key = disk.key(text, {"_segment": segment, **relations}, _options(types))
         entry = disk.load_module(text, loop_key, env)
     if entry is not None:
         py, path = entry
@@ -220,37 +229,47 @@ def compile_loop(ns: dict, calls: dict[str, tuple]) -> bool:
 
 #: Compiled loops kept for reuse (a few MB of machine code each), least recently used dropped.
 BUILD_CACHE_SIZE = 32
-_BUILD_CACHE: OrderedDict = OrderedDict()
+#: numba dispatchers kept per function (`jitted`, and the relations as the loop calls them);
+#: each holds the machine code compiled for it, and a graph's loop holds its own anyway.
+DISPATCHER_CACHE_SIZE = 1024
+_BUILD_CACHE = LRU("emr.jit.build", BUILD_CACHE_SIZE)
+_JIT_CACHE = LRU("emr.jit.jitted", DISPATCHER_CACHE_SIZE)
+_CALLED_CACHE = LRU("emr.jit.relations", DISPATCHER_CACHE_SIZE)
 
-
-_JIT_CACHE: dict = {}
 # RK4 tableau: stage times c, increments a of the next stage's state, weights b (×6)
 _RK_C = (0.0, 0.5, 0.5, 1.0)
 _RK_A = (0.5, 0.5, 1.0, 0.0)
 _RK_B = (1.0, 2.0, 2.0, 1.0)
 
 
+def _dispatcher(memo: LRU, fn, options: dict):
+    # one dispatcher per function and what it computes: the function alone would keep
+    # the machine code of its former __code__ after a reload patched it in place
+    from . import cache as disk
+
+    opaque: list = []
+    key = (fn, disk.fingerprint(fn, opaque), tuple(id(o) for o in opaque))
+    hit = memo.get(key)
+    if hit is None:
+        import numba
+        # the named objects are kept with the entry so that their ids stay theirs
+        hit = memo[key] = (numba.njit(**options)(fn), tuple(opaque))
+    return hit[0]
+
+
 def jitted(fn):
     """The numba dispatcher of ``fn``, callable from Python and compiled code alike.
 
-    One per function, shared by every graph and generated block that uses it.
+    One per function and fingerprint (`emr.cache.fingerprint`), shared by every graph and
+    generated block that uses it: a function whose code or helpers changed gets a new one.
     """
-    if fn not in _JIT_CACHE:
-        import numba
-        _JIT_CACHE[fn] = numba.njit(nogil=True)(fn)
-    return _JIT_CACHE[fn]
-
-
-_CALLED_CACHE: dict = {}
+    return _dispatcher(_JIT_CACHE, fn, {"nogil": True})
 
 
 def _called(fn):
     # the dispatcher of a relation as the generated code calls it: inlined at numba IR
     # level, without the CPython and C wrappers, which it never uses
-    if fn not in _CALLED_CACHE:
-        import numba
-        _CALLED_CACHE[fn] = numba.njit(**RELATION)(fn)
-    return _CALLED_CACHE[fn]
+    return _dispatcher(_CALLED_CACHE, fn, RELATION)
 
 
 def locate_typing_error(graph, relations: dict, params):
@@ -287,5 +306,5 @@ def first_lines(exc, n: int = 8) -> str:
     return "\n".join(lines[:n]) + ("\n..." if len(lines) > n else "")
 
 
-__all__ = ["BUILD_CACHE_SIZE", "FUNCTIONS", "OPTIONAL", "build", "compile_loop", "define_functions", "first_lines", "functions_of", "jitted",
+__all__ = ["BUILD_CACHE_SIZE", "DISPATCHER_CACHE_SIZE", "FUNCTIONS", "OPTIONAL", "build", "compile_loop", "define_functions", "first_lines", "functions_of", "jitted",
            "locate_typing_error", "module_source", "register_source"]
