@@ -16,6 +16,7 @@ from .graph import Graph, Link
 from .params import Params
 from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
 from . import modelfile, registry
+from .cache import clear_memory as clear_caches
 from .registry import register
 from .study import Case, Study, StudyError
 
@@ -27,5 +28,5 @@ __all__ = [
     "Domain", "Quantity", "DOMAINS", "ELECTRICAL", "TRANSLATION", "ROTATION", "HYDRAULIC", "THERMAL",
     "EFFORT", "FLOW", "IN", "OUT", "EMRError", "CausalityError", "CompileError", "DefinitionError",
     "InputError", "LinkError", "ModelLoadError", "ParameterError", "SharedElementError", "SimulationError", "ToolNotFoundError",
-    "modelfile", "registry", "register", "Case", "Study", "StudyError",
+    "modelfile", "registry", "register", "Case", "Study", "StudyError", "clear_caches",
 ]

@@ -1,5 +1,9 @@
 """``emr cache info`` and ``emr cache clear``: the persistent compile cache (`emr.cache`).
 
+``emr cache clear`` removes the compiled loops from the folder and empties this
+process's in-memory caches; ``emr cache clear --memory`` only the latter (for a caller
+that runs the command in its own process, `emr.clear_caches`).
+
 Registered as the ``cache`` command of the ``emr.commands`` entry-point group.
 
 Example
@@ -24,14 +28,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
                                 help="info: what the cache holds; clear: empty it")
     info = sub.add_parser("info", help="the cache folder, its entries and its size")
     info.add_argument("--json", action="store_true", help="print one JSON object")
-    sub.add_parser("clear", help="remove every compiled loop")
+    clear = sub.add_parser("clear", help="remove every compiled loop")
+    clear.add_argument("--memory", action="store_true",
+                       help="only empty the in-memory caches of this process (emr.clear_caches), not the folder")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the action; returns the exit status."""
     if args.action == "clear":
-        n = cache.clear()
-        print(f"removed {n} compiled loop(s) from {cache.folder()}")
+        held = sum(cache.clear_memory().values())
+        if not getattr(args, "memory", False):
+            n = cache.clear()
+            print(f"removed {n} compiled loop(s) from {cache.folder()}")
+        print(f"emptied the in-memory caches ({held} entries)")
         return 0
     info = cache.info()
     if getattr(args, "json", False):

@@ -53,6 +53,7 @@ import inspect
 from collections.abc import Callable
 from typing import Any, ClassVar
 
+from .cache import LRU, fingerprint
 from .errors import DefinitionError
 from .forms import DEFAULT, Form, class_inverses, derive_forms, inverse_problems
 from .params import NoParams, Params, build_params
@@ -219,7 +220,8 @@ class Element:
         if self._forms is None:
             if self.form != DEFAULT:  # pragma: no cover - orient() builds them first
                 raise DefinitionError(f"element '{self.name}': forms asked after a change of form")
-            key = (type(self), tuple(self.ports.items()), tuple((k, id(v)) for k, v in self.relations.items()))
+            key = (type(self), tuple(self.ports.items()),
+                   tuple((k, v, fingerprint(v)) for k, v in self.relations.items()))
             cached = _FORMS.get(key)
             if cached is None:
                 tie = getattr(type(self), "tie_gain", None)
@@ -286,7 +288,10 @@ def _class_relations(cls) -> dict[str, Callable]:
     return rels
 
 
-_FORMS: dict = {}
+#: The causal forms of a class and relations, the least recently used dropped beyond the
+#: bound.  Keyed by the relations' fingerprints as well as their identities: a relation
+#: whose code was replaced in place gets forms (and mirrored wrappers) of its new code.
+_FORMS = LRU("emr.elements.forms", 1024)
 
 
 def _stray_relations(cls) -> list[str]:

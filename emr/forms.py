@@ -33,12 +33,14 @@ excepted) and the check reports the doubly imposed links as it always did.
 from __future__ import annotations
 
 import inspect
+import types
 import weakref
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from numba.extending import register_jitable
 
+from .cache import LRU, fingerprint
 from .errors import SharedElementError
 from .ports import EFFORT, FLOW, IN, OUT, Port
 
@@ -174,28 +176,45 @@ def _mirrored(form: Form) -> Form | None:
                 "ports swapped sides (through variables counted the other way)", through)
 
 
-_GAIN_CACHE: dict = {}
+#: One inverse tie gain per gain function (a plain Python closure calling it, so that a
+#: change of its code reaches it), the least recently used dropped beyond the bound.
+_GAIN_CACHE = LRU("emr.forms.gains", 1024)
+#: Wrappers of relations (`_wrap`) and the copies of the relations they call, by function
+#: and fingerprint, the least recently used dropped beyond the bound.
+_WRAP_CACHE = LRU("emr.forms.wrappers", 1024)
+_JITABLE = LRU("emr.forms.jitable", 1024)
 
 
 def _inverse_gain(fn):
-    if fn not in _GAIN_CACHE:
+    gain = _GAIN_CACHE.get(fn)
+    if gain is None:
         def gain(p):
             g = fn(p)
             return 1.0 / g if g else 0.0
         _GAIN_CACHE[fn] = gain
-    return _GAIN_CACHE[fn]
+    return gain
 
 
-_WRAP_CACHE: dict = {}
-_JITABLE: dict = {}
+def _jitable(fn, print_: str):
+    # numba keeps the machine code of a function registered with register_jitable for
+    # as long as the process lives, whatever becomes of its __code__: the wrapper calls
+    # a copy of the function as it is now, registered once per fingerprint
+    key = (fn, print_)
+    copy = _JITABLE.get(key)
+    if copy is None:
+        copy = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__, fn.__defaults__, fn.__closure__)
+        copy.__kwdefaults__ = fn.__kwdefaults__
+        copy.__qualname__, copy.__module__, copy.__doc__ = fn.__qualname__, fn.__module__, fn.__doc__
+        _JITABLE[key] = copy = register_jitable(copy)
+    return copy
 
 
 def _wrap(fn, *, through=frozenset(), negate_out=False, first=None):
     """``fn`` with its through arguments negated, its output negated, ``first`` moved first.
 
-    The wrapper is plain Python calling ``fn``; ``fn`` is registered with numba so that the
-    compiled loop inlines both.  One wrapper per (function, change): compiled loops are
-    cached by the identity of their relations.
+    The wrapper is plain Python calling ``fn`` as it is now (a copy, registered with
+    numba so that the compiled loop inlines both).  One wrapper per (function, its
+    fingerprint, change): a function whose code was replaced in place gets a new one.
     """
     args = _args(fn)
     neg = [a for a in args if a in through]
@@ -205,16 +224,16 @@ def _wrap(fn, *, through=frozenset(), negate_out=False, first=None):
         order.insert(0, first)
     if not neg and not negate_out and order == args:
         return fn
-    key = (fn, frozenset(neg), negate_out, tuple(order))
-    if key in _WRAP_CACHE:
-        return _WRAP_CACHE[key]
-    if fn not in _JITABLE:
-        _JITABLE[fn] = register_jitable(fn)
+    print_ = fingerprint(fn)
+    key = (fn, print_, frozenset(neg), negate_out, tuple(order))
+    known = _WRAP_CACHE.get(key)
+    if known is not None:
+        return known
     call = ", ".join(["p"] + [f"-{a}" if a in neg else a for a in args])
     body = f"-_f({call})" if negate_out else f"_f({call})"
     name = getattr(fn, "__name__", "relation")
     src = f"def {name}({', '.join(['p'] + order)}):\n    return {body}\n"
-    ns: dict = {"_f": _JITABLE[fn]}
+    ns: dict = {"_f": _jitable(fn, print_)}
     exec(compile(src, f"<emr form of {name}>", "exec"), ns)
     wrapped = ns[name]
     wrapped.__doc__ = fn.__doc__

@@ -39,9 +39,13 @@ from pydantic import (
     field_validator,
 )
 
+from .cache import LRU
 from .errors import ParameterError
 
-_TUPLE_TYPES: dict[type, type] = {}
+#: The named-tuple class of each Params class (one per class: derived blocks make new
+#: ones), the least recently used dropped beyond the bound; `_tuple_type` finds the
+#: registered class again.
+_TUPLE_TYPES = LRU("emr.params.tuple_types", 1024)
 
 
 class Params(BaseModel):
@@ -97,6 +101,9 @@ def _tuple_type(cls, names):
     return tuple_type
 
 
+# Not a cache: the named-tuple classes by name, which numba's disk cache pickles by
+# reference (an attribute of this module).  Forgetting one would give its name to a new
+# class; one per (Params class name, fields), so bounded by the models of the code.
 _REGISTERED: dict[str, type] = {}
 
 

@@ -34,6 +34,7 @@ import inspect
 import math
 from collections.abc import Iterable
 
+from .cache import LRU
 from .elements import ACCUMULATION, ControlBlock, Element, MonoConversion
 from .errors import EMRError
 from .graph import Graph
@@ -74,7 +75,9 @@ def _select(graph: Graph, states) -> dict[str, tuple[str, ...]]:
     return {k: tuple(v) for k, v in chosen.items()}
 
 
-_CLASSES: dict[tuple, type] = {}
+#: The classes made for a request, the least recently used dropped beyond the bound (one
+#: made again has the same relations, so compiled loops are still reused).
+_CLASSES = LRU("emr.quasistatic.classes", 256)
 
 
 def _kind_base(cls) -> type:
@@ -105,8 +108,9 @@ def quasi_static_class(cls: type, states: tuple[str, ...]) -> type:
     Cached: the same class for the same request, so that compiled loops are reused.
     """
     key = (cls, tuple(sorted(states)))
-    if key in _CLASSES:
-        return _CLASSES[key]
+    known = _CLASSES.get(key)
+    if known is not None:
+        return known
     qs = getattr(cls, "quasi_static", None) or {}
     base = _kind_base(cls)
     ns = _own_namespace(cls)
@@ -194,8 +198,9 @@ def static_accumulation_class(cls: type, state: str) -> type:
     Its other relations (losses) are kept; it stores nothing.  Cached.
     """
     key = ("accumulation", cls, state)
-    if key in _CLASSES:
-        return _CLASSES[key]
+    known = _CLASSES.get(key)
+    if known is not None:
+        return known
     ns = _own_namespace(cls)
     for attr in (f"d_{state}", "stored", "initial_state", "coefficient", "damping", "quasi_static"):
         ns.pop(attr, None)
@@ -237,8 +242,9 @@ def static_controller_class(cls: type) -> type:
     Cached.
     """
     key = ("controller", cls)
-    if key in _CLASSES:
-        return _CLASSES[key]
+    known = _CLASSES.get(key)
+    if known is not None:
+        return known
     loop = cls.loop
     ns = _own_namespace(cls)
     zero = tuple(loop["zero"])

@@ -66,6 +66,7 @@ from typing import Any
 
 import numpy as np
 
+from .cache import LRU
 from .errors import EMRError, ParameterError
 from .metrics import Metric, resolve
 from .simulation import FIXED, Simulation
@@ -234,15 +235,13 @@ def _unpickle_plan(kinds: list, state: bytes) -> _Plan:
 
 
 _LOCK = threading.Lock()
-#: Compiled base simulations of the plans this process has run, by token (the last few).
-_SIMS: dict[str, Any] = {}
 KEEP_PLANS = 8
+#: Compiled base simulations of the plans this process has run, by token (the last few).
+_SIMS = LRU("emr.study.simulations", KEEP_PLANS)
 
 
 def _keep(token: str, sim) -> None:
     _SIMS[token] = sim
-    while len(_SIMS) > KEEP_PLANS:
-        _SIMS.pop(next(iter(_SIMS)))
 
 
 def _base(plan: _Plan):

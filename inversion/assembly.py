@@ -13,12 +13,16 @@ import math
 import numpy as np
 
 from emr import Var
+from emr.cache import LRU
 from emr.errors import EMRError
 from emr.inputs import to_table
 
 from .blocks import define, define_all, make_block
 
-_HOLDS: dict = {}
+#: Identity updates by (relation, argument) name, shared by every block, the least
+#: recently used dropped beyond the bound (one made again has the same fingerprint, so
+#: compiled loops are still reused); emptied by `emr.clear_caches`.
+_HOLDS = LRU("inversion.assembly.holds", 1024)
 
 
 class BlockSpec:
@@ -61,9 +65,10 @@ class BlockSpec:
     def add_shared(self, rel, arg):
         """An identity update ``next_<z>(p, <arg>)``, one function per argument name for all blocks."""
         key = (rel, arg)
-        if key not in _HOLDS:
-            _HOLDS[key] = define(f"def {rel}(p, {arg}):\n    return {arg}\n", rel, {})
-        self.shared[rel] = _HOLDS[key]
+        fn = _HOLDS.get(key)
+        if fn is None:
+            fn = _HOLDS[key] = define(f"def {rel}(p, {arg}):\n    return {arg}\n", rel, {})
+        self.shared[rel] = fn
 
     def build(self, kind, inverts, doc):
         args = ", ".join(["p"] + self.arg_list())

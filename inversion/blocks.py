@@ -17,6 +17,7 @@ from collections.abc import Callable
 from pydantic import Field, create_model
 
 from emr import ControlBlock, Params, Var
+from emr.cache import register_memory
 from emr.errors import CompileError
 from emr.jit import define_functions, jitted
 
@@ -46,7 +47,10 @@ def _switch(s, phi):
     return 0.0
 '''
 
+# One namespace (math and the two helpers as dispatchers), filled once: bounded by
+# construction.  Registered with emr's caches so that `emr.clear_caches` empties it too.
 _HELPER_NS: dict = {}
+register_memory("inversion.blocks.helpers", _HELPER_NS.clear, lambda: len(_HELPER_NS))
 
 
 def helper_namespace() -> dict:

@@ -20,6 +20,8 @@ import math
 from dataclasses import dataclass, replace
 from typing import ClassVar
 
+from emr.cache import LRU
+
 from .errors import GainError
 
 #: Band of the settling time used by tuning and by `Controller.settling_time` (2 %).
@@ -99,11 +101,13 @@ class Controller:
 
     @classmethod
     def _unit_settling(cls) -> float:
-        key = cls.__name__
-        if key not in _UNIT_SETTLING:
+        # by the class, not its name: a user's law named like a library one, or a class
+        # defined again (a reload), is measured on its own
+        unit = _UNIT_SETTLING.get(cls)
+        if unit is None:
             probe = cls().with_gains(**cls().gains_for(1.0, 1.0))
-            _UNIT_SETTLING[key] = probe.settling_time(1.0)
-        return _UNIT_SETTLING[key]
+            unit = _UNIT_SETTLING[cls] = probe.settling_time(1.0)
+        return unit
 
     def gains_for(self, omega: float, c: float) -> dict[str, float]:  # pragma: no cover - abstract
         """Gains of the law for pulsation ``omega`` [rad/s] and storage coefficient ``c``."""
@@ -188,7 +192,9 @@ class Controller:
         return f"{self.law}({g})"
 
 
-_UNIT_SETTLING: dict[str, float] = {}
+#: Settling time of each law class at unit pulsation, the least recently used dropped
+#: beyond the bound; emptied by `emr.clear_caches`.
+_UNIT_SETTLING = LRU("inversion.law.unit_settling", 64)
 
 
 class _P:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
+from ..cache import LRU
 from ..domains import DOMAINS, ELECTRICAL, ROTATION, TRANSLATION
 from ..elements import MonoCoupling
 from ..params import Params
@@ -134,7 +135,10 @@ class ShaftCoupling(ParallelCoupling):
         return "omega", "T"
 
 
-_SHARED_CACHE: dict[str, object] = {}
+#: One relation per argument name (the names of a process's graphs), the least recently
+#: used dropped beyond the bound: made again, it has the same fingerprint, so compiled
+#: loops that use it are still reused.
+_SHARED_CACHE = LRU("emr.library.couplings.shared", 1024)
 
 
 def shared_relation(arg: str):
@@ -143,11 +147,12 @@ def shared_relation(arg: str):
     The argument must carry the shared variable's local name (relations read their
     inputs by name); one function per name, shared by every node.
     """
-    if arg not in _SHARED_CACHE:
+    fn = _SHARED_CACHE.get(arg)
+    if fn is None:
         ns: dict = {}
         exec(f"def shared(p, {arg}):\n    return {arg}\n", ns)
-        _SHARED_CACHE[arg] = ns["shared"]
-    return _SHARED_CACHE[arg]
+        fn = _SHARED_CACHE[arg] = ns["shared"]
+    return fn
 
 
 class DCBus(ParallelCoupling):
