@@ -2,8 +2,9 @@
 
 A compiled loop is kept as a module file holding its generated source, named by a key
 that covers everything that changes the machine code: the generated source, the
-code of every relation and helper it calls (followed through the globals they read:
-functions, numba dispatchers, the values of simple constants, the cells of closures),
+code of every relation and helper it calls (followed through everything they reach:
+functions, numba dispatchers, attribute chains such as ``mod.f`` and ``Cls.f``,
+partials with their arguments, the values of simple constants, the cells of closures),
 the options it is compiled with, and the emr, numba, llvmlite, numpy and Python
 versions.  numba compiles the module's functions with ``cache=True`` and keeps their
 machine code beside the file, in ``__pycache__``; a new process with the same key loads
@@ -18,6 +19,10 @@ name and moved into place, so that processes compiling the same graph at the sam
 never see a partial file; a damaged entry is removed and compiled again, with a warning.
 Figures and the design are in ``docs/cache.md``; ``emr cache info`` and ``emr cache
 clear`` manage the folder.
+
+The in-memory caches of emr (and of packages built on it) are `LRU` instances, or
+register how to empty them with `register_memory`; `clear_memory` (``emr.clear_caches``)
+empties them all.
 """
 from __future__ import annotations
 

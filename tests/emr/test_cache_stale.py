@@ -54,6 +54,7 @@ SCRIPT = '''
 import json, sys
 sys.path.insert(0, sys.argv[1])
 import emr
+import emr.cache
 from emr.library import Inductor, VoltageSource
 from relmod import Sink
 
