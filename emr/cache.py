@@ -313,12 +313,17 @@ def _feed_code(h, code: types.CodeType, names: list[str], chains: set, top: bool
             h.update(f"<const {type(const).__name__} {const!r}>".encode())
 
 
-def _chains(code: types.CodeType, top: bool) -> set[tuple[str, ...]]:
+@functools.lru_cache(maxsize=4096)
+def _chains(code: types.CodeType, top: bool) -> frozenset[tuple[str, ...]]:
     # the attribute chains read by ``code``: a global or a cell followed by attribute
     # reads (``mod.sub.f`` is LOAD_GLOBAL mod, LOAD_ATTR sub, LOAD_ATTR/LOAD_METHOD f).
     # A cell is only known in the function's own code (``top``), not in nested code,
-    # whose cells are locals of the function
+    # whose cells are locals of the function.  Kept per code object (reading the
+    # bytecode is most of the time of a key): a code object never changes, a function
+    # whose __code__ is replaced has another one
     out: set[tuple[str, ...]] = set()
+    if not code.co_names:
+        return frozenset()
     current: list[str] = []
     free = set(code.co_freevars)
     for ins in dis.get_instructions(code):
@@ -334,7 +339,7 @@ def _chains(code: types.CodeType, top: bool) -> set[tuple[str, ...]]:
             current = ["." + ins.argval]
     if len(current) > 1:
         out.add(tuple(current))
-    return out
+    return frozenset(out)
 
 
 # --- in-memory caches ----------------------------------------------------------------
@@ -450,6 +455,9 @@ def clear_memory() -> dict[str, int]:
     for clear, _ in list(_MEMORY.values()):
         clear()
     return before
+
+
+register_memory("emr.cache.chains", _chains.cache_clear, lambda: _chains.cache_info().currsize)
 
 
 # --- entries ------------------------------------------------------------------------
