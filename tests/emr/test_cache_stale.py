@@ -297,3 +297,20 @@ def test_one_call_empties_every_in_memory_cache(tmp_path, monkeypatch, capsys):
     assert not any(cache.memory_info().values()) and cache.info()["entries"] == 1
     assert cache_cli.run(parser.parse_args(["clear"])) == 0
     assert cache.info()["entries"] == 0
+
+
+def test_a_mirrored_forms_wrapper_follows_code_replaced_in_place():
+    # a mirrored form's relation is a wrapper calling the declared one through numba's
+    # register_jitable, which keeps the machine code it first compiled for good
+    from emr import forms
+
+    ns: dict = {}
+    exec("def rel(p, i):\n    return 2.0 * i\n", ns)  # noqa: S102 - the test's own source
+    fn = ns["rel"]
+    old = forms._wrap(fn, through=frozenset({"i"}), negate_out=True)
+    assert old(0.0, 3.0) == 6.0 and jit.jitted(old)(0.0, 3.0) == 6.0  # -(2 (-i))
+    exec("def rel(p, i):\n    return 5.0 * i\n", ns)  # noqa: S102
+    fn.__code__ = ns["rel"].__code__
+    new = forms._wrap(fn, through=frozenset({"i"}), negate_out=True)
+    assert new is not old
+    assert new(0.0, 3.0) == 15.0 and jit.jitted(new)(0.0, 3.0) == 15.0
