@@ -52,7 +52,8 @@ AUDIT = ("loss", "stored", "supplied")
 MAX_TRIES = 20000
 #: Element → (weak reference to the graph whose causal assignment oriented it, its form).
 #: Kept beside the elements, weakly on both sides, so that an element stays picklable
-#: and is forgotten with its graph.
+#: and is forgotten with its graph.  Not a cache (the state of live elements): bounded
+#: by the elements alive.
 _OWNERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 

@@ -36,6 +36,8 @@ from .errors import EMRError
 #: Entry-point group of packages that register element types.
 ENTRY_POINT_GROUP = "emr.elements"
 
+# Not caches: the names model files use, which emr.clear_caches must not forget; one
+# entry per registered class, so bounded by the classes of the code
 _TYPES: dict[str, type] = {}
 _NAMES: dict[type, str] = {}
 _loaded = False
