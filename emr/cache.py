@@ -160,6 +160,8 @@ class _Feeder:
     def __init__(self, h, opaque: list | None):
         self.h = h
         self.seen: dict[int, int] = {}
+        # what was numbered stays alive for the walk, so that no id is given again
+        self._kept: list = []
         self.opaque = opaque
 
     def _first(self, obj) -> bool:
@@ -168,6 +170,7 @@ class _Feeder:
             self.h.update(f"<seen {k}>".encode())
             return False
         self.seen[id(obj)] = len(self.seen)
+        self._kept.append(obj)
         return True
 
     def _name_only(self, obj, text: str) -> None:
