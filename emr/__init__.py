@@ -16,6 +16,7 @@ from .graph import Graph, Link
 from .params import Params
 from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
 from . import modelfile, registry
+from .cache import clear_memory as clear_caches
 from .registry import register
 from .results import EnergyAudit, Result
 from .saturation import SaturationWarning
@@ -32,4 +33,5 @@ __all__ = [
     "EFFORT", "FLOW", "IN", "OUT", "EMRError", "CausalityError", "CompileError", "DefinitionError",
     "InputError", "LinkError", "ModelLoadError", "ParameterError", "SharedElementError", "SimulationError", "ToolNotFoundError",
     "modelfile", "registry", "register", "Case", "Study", "StudyError", "Result", "EnergyAudit", "StepWarning",
+    "clear_caches",
 ]

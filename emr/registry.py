@@ -42,6 +42,8 @@ from .errors import EMRError
 #: Entry-point group of packages that register element types.
 ENTRY_POINT_GROUP = "emr.elements"
 
+# Not caches: the names model files use, which emr.clear_caches must not forget; one
+# entry per registered class, so bounded by the classes of the code
 #: Entry-point group of the functions that derive a graph again from a plant (`register_derivation`).
 DERIVATIONS_GROUP = "emr.derivations"
 
