@@ -42,11 +42,11 @@ from .errors import EMRError
 #: Entry-point group of packages that register element types.
 ENTRY_POINT_GROUP = "emr.elements"
 
-# Not caches: the names model files use, which emr.clear_caches must not forget; one
-# entry per registered class, so bounded by the classes of the code
 #: Entry-point group of the functions that derive a graph again from a plant (`register_derivation`).
 DERIVATIONS_GROUP = "emr.derivations"
 
+# Not caches: the names model files use, which emr.clear_caches must not forget; one
+# entry per registered class, so bounded by the classes of the code
 _TYPES: dict[str, type] = {}
 _DERIVATIONS: dict[str, Any] = {}
 _NAMES: dict[type, str] = {}
