@@ -88,16 +88,19 @@ def bounds(carried: bool, lo: str, hi: str, tag: str = "") -> tuple[str, str]:
     if not carried:
         return lo, hi
     r0, r1 = f"rng0{tag}", f"rng1{tag}"
-    return f"max({lo}, min({r0}, {r1}))", f"min({hi}, max({r0}, {r1}))"
+    # within the limits even where the reachable range lies beyond them (a boost converter's
+    # current under a sagging bus): the limits given are never left
+    return f"min(max({lo}, min({r0}, {r1})), {hi})", f"max(min({hi}, max({r0}, {r1})), {lo})"
 
 
 def clip(expr: str, carried: bool, lo: str, hi: str, tag: str = "") -> str:
-    """Source clipping ``expr`` to the limits and, when carried, to the range reached from below."""
+    """Source clipping ``expr`` to the range reached from below, when carried, then to the limits."""
     if not carried:
         return f"_clip({expr}, {lo}, {hi})"
     r0, r1 = f"rng0{tag}", f"rng1{tag}"
-    # the limits first, then the reachable range: the same as one clip to their intersection
-    return f"_clip(_clip({expr}, {lo}, {hi}), min({r0}, {r1}), max({r0}, {r1}))"
+    # the reachable range first, then the limits: one clip to their intersection where they
+    # meet, and the limits given win where the range lies beyond them
+    return f"_clip(_clip({expr}, min({r0}, {r1}), max({r0}, {r1})), {lo}, {hi})"
 
 
 def offer_range(asm, spec, y: str, unit: str, args: list[str], lines: tuple[list[str], list[str]]) -> None:
