@@ -225,6 +225,7 @@ def full(runs):
     return out
 
 
+@pytest.mark.slow
 def test_control_comes_from_the_inversion(runs):
     _, out = runs
     control = out["smc"][0]
@@ -243,6 +244,7 @@ def test_control_comes_from_the_inversion(runs):
     assert control.block("chassis").rate == "ref.v_rate, numpy.gradient of the reference samples"
 
 
+@pytest.mark.slow
 def test_smc_tracks_better_than_pid(runs):
     _, out = runs
     smc, pid = out["smc"][4], out["pid"][4]
@@ -252,6 +254,7 @@ def test_smc_tracks_better_than_pid(runs):
     assert not smc["tracking_lost"] and not pid["tracking_lost"]
 
 
+@pytest.mark.slow
 def test_converter_currents_follow_their_references(runs):
     _, out = runs
     for name in ("smc", "pid"):
@@ -261,6 +264,7 @@ def test_converter_currents_follow_their_references(runs):
         assert max(s["current_max_error_a"]) < 2.0
 
 
+@pytest.mark.slow
 def test_full_cycle_claims_of_section_4(full):
     smc, pid = full["smc"][1], full["pid"][1]
     # Fig. 10: both follow the WLTC, the sliding mode better
@@ -274,6 +278,7 @@ def test_full_cycle_claims_of_section_4(full):
     assert 90.0 < smc["hydrogen_g"] < 140.0
 
 
+@pytest.mark.slow
 def test_extra_high_phase_uses_all_three_sources(runs, full):
     res = full["smc"][0]
     eh = res.t >= 1477.0
@@ -286,6 +291,7 @@ def test_extra_high_phase_uses_all_three_sources(runs, full):
     assert np.all(np.abs(res["c_bus.u"] - 400.0) < 40.0)
 
 
+@pytest.mark.slow
 def test_battery_soc_swings_less_than_supercapacitor(full):
     # Fig. 13: the SC target falls with speed, so the SC gives its energy first and the
     # battery swings less, over the cycle and in each phase
@@ -325,6 +331,7 @@ def test_ems_speed_coefficient_follows_the_design():
     assert ems_settings(g, {"k_v_sc": 0.0})["k_v_sc"] == 0.0
 
 
+@pytest.mark.slow
 def test_closed_loop_energy_balance_closes(runs):
     _, out = runs
     for name in ("smc", "pid"):
@@ -332,6 +339,7 @@ def test_closed_loop_energy_balance_closes(runs):
         assert out[name][4]["hydrogen_g"] > 0
 
 
+@pytest.mark.slow
 def test_strategy_visits_traction_and_recovery_modes(runs):
     _, out = runs
     res = out["smc"][2]
@@ -342,12 +350,14 @@ def test_strategy_visits_traction_and_recovery_modes(runs):
     assert np.all(res["ems.i_fc"][braking] <= res["ems.i_fc"].max())
 
 
+@pytest.mark.slow
 def test_bus_voltage_is_held(runs):
     _, out = runs
     u = out["smc"][2]["c_bus.u"]
     assert np.all(np.abs(u - 400.0) < 40.0)
 
 
+@pytest.mark.slow
 def test_unfollowable_cycle_warns_and_summary_says_tracking_lost(runs):
     _, out = runs
     # 0 → 130 km/h in 6 s: 6 m/s², twice what the machine's torque can give; then 130 km/h

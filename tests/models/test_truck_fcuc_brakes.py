@@ -82,6 +82,7 @@ def motorway_fcuc():
     return prof, res, cfg, spec
 
 
+@pytest.mark.slow
 def test_the_fuel_cell_ultracapacitor_form_holds_its_bus_with_a_loaded_trailer(motorway_fcuc):
     prof, res, cfg, spec = motorway_fcuc
     assert res["chassis.v"].size and res.t[-1] == pytest.approx(prof.time_s[-1], abs=0.01)
@@ -97,6 +98,7 @@ def test_the_fuel_cell_ultracapacitor_form_holds_its_bus_with_a_loaded_trailer(m
     assert m["e_short_pos_kj"] < 5.0 and m["e_short_neg_kj"] < 5.0
 
 
+@pytest.mark.slow
 def test_the_truck_falls_behind_as_the_stacks_power_allows(motorway_fcuc):
     prof, res, cfg, spec = motorway_fcuc
     m_total = spec.gross_mass
@@ -126,6 +128,7 @@ def test_the_truck_falls_behind_as_the_stacks_power_allows(motorway_fcuc):
     assert mm["time_limited_s"] > 100.0 and mm["time_behind_s"] > 20.0
 
 
+@pytest.mark.slow
 def test_a_leg_with_an_ordinary_trailer_is_covered():
     route = validate_route({
         "name": "ordinary trailer",
@@ -160,6 +163,7 @@ def _braking_run(cfg, spec):
     return res, metrics_of(res, cfg, spec)
 
 
+@pytest.mark.slow
 def test_braking_beyond_the_battery_goes_to_the_friction_brakes():
     spec = TruckSpec(initial_bsoc=0.799)
     cfg = Configuration(ultracap=False)
@@ -177,6 +181,7 @@ def test_braking_beyond_the_battery_goes_to_the_friction_brakes():
     assert np.min(res["bat.i"]) > -spec.bat_c_ch * 74.0 * 1.05
 
 
+@pytest.mark.slow
 def test_braking_with_both_storages_full_keeps_their_limits():
     spec = TruckSpec(initial_bsoc=0.799, initial_usoc=0.895)
     res, m = _braking_run(Configuration(), spec)

@@ -94,6 +94,7 @@ def limited_runs(motorway):
     return three, two, scaled
 
 
+@pytest.mark.slow
 @needs_cycle
 def test_limits_hold_and_the_vehicle_falls_behind(limited_runs):
     three, two, _ = limited_runs
@@ -113,6 +114,7 @@ def test_limits_hold_and_the_vehicle_falls_behind(limited_runs):
     assert two.metrics["distance_behind_m"] > three.metrics["distance_behind_m"]
 
 
+@pytest.mark.slow
 @needs_cycle
 def test_both_stack_readings_run_side_by_side(limited_runs, tmp_path):
     three, two, scaled = limited_runs
@@ -131,6 +133,7 @@ def test_both_stack_readings_run_side_by_side(limited_runs, tmp_path):
     assert (tmp_path / "fig10_three_sources_130kW.png").is_file()
 
 
+@pytest.mark.slow
 @needs_cycle
 def test_where_the_limits_do_not_bind_the_governed_run_is_the_paper_rules_run(motorway):
     # first 60 s of the stretch, storages mid-window: the governed reference is the cycle itself
@@ -144,6 +147,7 @@ def test_where_the_limits_do_not_bind_the_governed_run_is_the_paper_rules_run(mo
     assert res.final("ems.t_limited") == 0.0
 
 
+@pytest.mark.slow
 @needs_cycle
 def test_the_coarse_mode_matches_the_fine_run(motorway, limited_runs):
     # the coarse mode of long horizons (double layer quasi-static, current and bus loops

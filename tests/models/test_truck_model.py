@@ -69,6 +69,7 @@ def runs(cycle):
     return three, two
 
 
+@pytest.mark.slow
 @needs_cycle
 def test_closed_loop_follows_the_cycle_and_closes_the_energy_balance(runs):
     for run in runs:
@@ -80,6 +81,7 @@ def test_closed_loop_follows_the_cycle_and_closes_the_energy_balance(runs):
         assert m["e_short_pos_kj"] + m["e_short_neg_kj"] < 100.0
 
 
+@pytest.mark.slow
 @needs_cycle
 def test_similar_hydrogen_and_lower_battery_throughput_with_the_ultracapacitor(runs):
     three, two = (r.metrics for r in runs)
@@ -91,6 +93,7 @@ def test_similar_hydrogen_and_lower_battery_throughput_with_the_ultracapacitor(r
     assert three["fc_degradation_pct"] == pytest.approx(two["fc_degradation_pct"], rel=0.05)
 
 
+@pytest.mark.slow
 @needs_cycle
 def test_drop_and_pull_segments_conserve_energy_and_soc(cycle):
     events = [TrailerEvent(46.0, "unhook"), TrailerEvent(137.0, "hook", bsoc=0.75)]
@@ -147,6 +150,7 @@ def test_trailer_events_are_validated(cycle):
     assert parse_event("hook@1170:soc=0.8:mass=9000") == TrailerEvent(1170.0, "hook", 9000.0, True, 0.8)
 
 
+@pytest.mark.slow
 @needs_cycle
 def test_reproduce_writes_the_summary(tmp_path, runs):
     from models.truck import study as truck_study

@@ -207,6 +207,7 @@ def test_a_fleet_shares_the_trailer_pools(tmp_path):
     assert {t.id for t in day.pools["B"]} == {"T0"}
 
 
+@pytest.mark.slow
 def test_the_fleet_runs_on_dask_as_on_threads(tmp_path):
     # the legs of the two tractors on the processes of a local Dask cluster: the same day
     text = GOOD.replace('id = "T1"\nsoc = 0.6\n', 'id = "T1"\nsoc = 0.6\n[[nodes.trailers]]\nid = "T0"\nsoc = 0.6\n')

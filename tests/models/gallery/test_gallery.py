@@ -72,6 +72,7 @@ def bev():
     return bev_pmsm.simulate(t_end=60.0)
 
 
+@pytest.mark.slow
 def test_bev_follows_wltc_with_braking_distribution(bev):
     control, res = bev
     g = bev_pmsm.build()
@@ -106,6 +107,7 @@ def hev():
     return hev_power_split.simulate(t_end=40.0)
 
 
+@pytest.mark.slow
 def test_hev_power_split_holds_engine_speed_and_follows_the_cycle(hev):
     control, res = hev
     g = hev_power_split.build()
@@ -123,6 +125,7 @@ def test_hev_power_split_holds_engine_speed_and_follows_the_cycle(hev):
     assert res.energy_audit().max_relative_error < 1e-4
 
 
+@pytest.mark.slow
 def test_bev_with_the_zero_d_current_criterion():
     control, res = bev_pmsm.simulate(t_end=20.0, id_criterion="zero")
     assert _tracking_error(bev_pmsm.build(id_criterion="zero"), res).max() < 0.3
