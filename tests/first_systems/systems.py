@@ -82,6 +82,7 @@ def ebike(battery=None) -> emr.Graph:
     shaft = ShaftCoupling("shaft")
     rider = TorqueSource("rider", torque=8.0)
     g.chain(bat, Chopper("chop"), Inductor("arm", inductance=0.5e-3, resistance=0.2), mot)
+    g.add(shaft, rider)
     g.connect("mot.out", "shaft.in1")
     g.connect(rider.port("out"), shaft.port("in2"))
     g.chain(shaft, Gearbox("gear", ratio=10.0, efficiency=0.95), Wheel("wheel", radius=0.35),
