@@ -32,6 +32,20 @@ def _clip(x, lo, hi):
         return hi
     return x
 
+def _reach_lo(lo, hi, r0, r1):
+    a = min(r0, r1)
+    b = max(r0, r1)
+    if not b - a > 1e-9 * (1.0 + abs(a) + abs(b)):
+        return lo
+    return min(max(lo, a), hi)
+
+def _reach_hi(lo, hi, r0, r1):
+    a = min(r0, r1)
+    b = max(r0, r1)
+    if not b - a > 1e-9 * (1.0 + abs(a) + abs(b)):
+        return hi
+    return max(min(hi, b), lo)
+
 def _switch(s, phi):
     if phi > 0.0:
         r = s / phi
@@ -47,7 +61,13 @@ def _switch(s, phi):
     return 0.0
 '''
 
-# One namespace (math and the two helpers as dispatchers), filled once: bounded by
+#: The helpers of `HELPERS`.  ``_reach_lo``/``_reach_hi`` are the bounds of a reference: its
+#: limits within the range the chain below reaches (`inversion.rules.ranges`), the limits
+#: alone where that range is degenerate (the tuning input has no authority there, a ratio
+#: times a voltage of 0) or lies beyond them.
+HELPER_NAMES = ("_clip", "_switch", "_reach_lo", "_reach_hi")
+
+# One namespace (math and the helpers as dispatchers), filled once: bounded by
 # construction.  Registered with emr's caches so that `emr.clear_caches` empties it too.
 _HELPER_NS: dict = {}
 register_memory("inversion.blocks.helpers", _HELPER_NS.clear, lambda: len(_HELPER_NS))
@@ -56,9 +76,9 @@ register_memory("inversion.blocks.helpers", _HELPER_NS.clear, lambda: len(_HELPE
 def helper_namespace() -> dict:
     """Namespace with `_clip` and `_switch` as numba dispatchers (shared by every block)."""
     if not _HELPER_NS:
-        raw = define_functions(HELPERS, ("_clip", "_switch"), {"math": math}, "inversion-helpers")
+        raw = define_functions(HELPERS, HELPER_NAMES, {"math": math}, "inversion-helpers")
         _HELPER_NS["math"] = math
-        for name in ("_clip", "_switch"):
+        for name in HELPER_NAMES:
             _HELPER_NS[name] = jitted(raw[name])
     return _HELPER_NS
 

@@ -84,23 +84,23 @@ def take_range(asm, spec, a: str, unit: str, tag: str = "") -> bool:
 
 
 def bounds(carried: bool, lo: str, hi: str, tag: str = "") -> tuple[str, str]:
-    """Expressions of the effective bounds: the limits ``lo``, ``hi`` within the carried range, if any."""
+    """Expressions of the effective bounds: the limits ``lo``, ``hi`` within the carried range, if any.
+
+    Where the carried range lies beyond the limits, the limits win (a boost converter's
+    current under a sagging bus); where it is degenerate, a single value (a ratio times a
+    voltage of 0: the tuning input has no authority there), the limits alone apply
+    (``_reach_lo``/``_reach_hi`` of `inversion.blocks.HELPERS`).
+    """
     if not carried:
         return lo, hi
     r0, r1 = f"rng0{tag}", f"rng1{tag}"
-    # within the limits even where the reachable range lies beyond them (a boost converter's
-    # current under a sagging bus): the limits given are never left
-    return f"min(max({lo}, min({r0}, {r1})), {hi})", f"max(min({hi}, max({r0}, {r1})), {lo})"
+    return f"_reach_lo({lo}, {hi}, {r0}, {r1})", f"_reach_hi({lo}, {hi}, {r0}, {r1})"
 
 
 def clip(expr: str, carried: bool, lo: str, hi: str, tag: str = "") -> str:
-    """Source clipping ``expr`` to the range reached from below, when carried, then to the limits."""
-    if not carried:
-        return f"_clip({expr}, {lo}, {hi})"
-    r0, r1 = f"rng0{tag}", f"rng1{tag}"
-    # the reachable range first, then the limits: one clip to their intersection where they
-    # meet, and the limits given win where the range lies beyond them
-    return f"_clip(_clip({expr}, min({r0}, {r1}), max({r0}, {r1})), {lo}, {hi})"
+    """Source clipping ``expr`` to its effective bounds (`bounds`)."""
+    a, b = bounds(carried, lo, hi, tag)
+    return f"_clip({expr}, {a}, {b})"
 
 
 def offer_range(asm, spec, y: str, unit: str, args: list[str], lines: tuple[list[str], list[str]]) -> None:

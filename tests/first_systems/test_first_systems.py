@@ -14,8 +14,9 @@ import pytest
 import emr
 from inversion import InitialStateWarning, InversionError, derive_control
 
-from .systems import (U_BUS, V_BIKE, LowPassSplit, bike_reference, bus_cycle, city_bus, ebike, fan_drive,
-                      supercap_charger, thermal_battery)
+from . import EXAMPLES  # noqa: F401 - puts examples/ on the import path (newcomers.py)
+from newcomers import (U_BUS, V_BIKE, LowPassSplit, bike_reference, bus_cycle, city_bus, ebike,  # noqa: E402
+                           fan_drive, supercap_charger, thermal_battery)
 
 DT = 1e-4
 

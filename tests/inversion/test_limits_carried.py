@@ -10,8 +10,8 @@ import pytest
 from emr.examples import ev_demo
 from inversion import IP, PI, PID, BacksteppingSMC, LoopSeparationWarning, derive_control
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "first_systems"))
-from systems import U_BUS, LowPassSplit, bus_cycle, city_bus, fan_drive  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+from newcomers import U_BUS, LowPassSplit, bus_cycle, city_bus, fan_drive  # noqa: E402
 
 
 def _bus(**kw):
@@ -51,14 +51,16 @@ def test_the_reachable_range_is_the_relations_evaluated_at_the_limits():
 @pytest.mark.slow
 @pytest.mark.parametrize("law", [PI(), PID(), IP(), BacksteppingSMC(phi=0.5)], ids=lambda c: c.law)
 def test_every_integrating_law_recovers_from_a_reference_beyond_reach(law):
-    # 2000 rad/s is beyond what 24 V gives the fan: the loop saturates for 3 s, then is asked 200 rad/s
-    ref = ([0.0, 0.5, 3.5, 3.5001, 100.0], [0.0, 2000.0, 2000.0, 200.0, 200.0])
+    # 2000 rad/s is beyond what 24 V gives the fan: the loop saturates for 3 s, then is asked 200 rad/s.
+    # Ramps, not steps: the sliding mode's feedforward is the rate of the reference, numpy.gradient of
+    # its samples, and a step between two samples would spread a huge rate over the segments around it
+    ref = ([0.0, 1.0, 3.0, 4.0, 100.0], [0.0, 2000.0, 2000.0, 200.0, 200.0])
     control = derive_control(fan_drive(), objectives={"rotor.omega": ref}, tuning=["chop.m"],
                              limits={"chop.m": (0.0, 1.0)}, controllers={"rotor": law})
     with pytest.warns(Warning):
         res = control.graph.compile(dt=1e-4, method="euler").run(8.0, inputs=control.inputs)
     w = res["rotor.omega"]
-    assert w[res.t < 3.5].max() < 1000.0            # it never reached 2000 rad/s
-    assert abs(w[-1] - 200.0) < 2.0                  # and was back on its reference within 4.5 s
+    assert w[res.t < 3.0].max() < 1000.0            # it never reached 2000 rad/s
+    assert abs(w[-1] - 200.0) < 2.0                  # and was back on its reference within 4 s
     late = res.t > 6.0
     assert np.abs(w[late] - 200.0).max() < 4.0

@@ -1,7 +1,12 @@
 """First systems a newcomer builds, written as the README and the docstrings show.
 
-None of their numbers is tuned for the control: the control is derived with the tuning
-inputs' limits only.
+An e-bike (with the library's battery, or with a user's battery whose resistance rises
+with its temperature), a 12 t city bus with a battery and a supercapacitor on one DC
+bus, a fan drive and a supercapacitor charger.  None of their numbers is tuned for the
+control: it is derived with the tuning inputs' limits only (`tests/first_systems/`
+checks they track and close their energy audit; `python benchmarks/first_systems.py`
+prints their figures).  Their parameters are plausible catalogue-like values chosen
+for the examples, not data of a product.
 """
 from __future__ import annotations
 
