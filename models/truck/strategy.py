@@ -1,15 +1,18 @@
 """Rule-based energy management of the articulated truck, section 4.1 of seed 001.
 
-Two strategy blocks (dark-blue EMR strategy, `emr.ControlBlock` of kind ``strategy``):
+One strategy block (dark-blue EMR strategy, `emr.ControlBlock` of kind ``strategy``),
+`TruckStrategy`, whose parameters choose its parts:
 
-* `ThreeSourceStrategy` — fuel cell + ultracapacitor + battery (the proposed vehicle);
-* `TwoSourceStrategy` — fuel cell + battery (its counterpart);
-* `GovernedThreeSourceStrategy`, `GovernedTwoSourceStrategy` — the same rules keeping the
-  storages within their SOC limits, with the added rules below (the default of the study:
-  ``TruckSpec.keep_limits``).
+* ``sources=3`` — fuel cell + ultracapacitor + battery (the proposed vehicle), ``sources=2``
+  — fuel cell + battery (its counterpart);
+* ``governed`` — the same rules keeping the storages within their SOC limits with the
+  speed governor of the added rules below (the default of the study:
+  ``TruckSpec.keep_limits``);
+* ``force_split`` — the constant force split of the two drive lines;
+* ``braked`` — the friction brakes' force reference (added rule 5).
 
-Both read the measured bus demand :math:`P_{req} = u_{bus}\\,i_{load}` and the states of
-charge, and return the bus-side power references of the sources.  `make_strategy` sets one
+Every form reads the measured bus demand :math:`P_{req} = u_{bus}\\,i_{load}` and the states
+of charge, and returns the bus-side power references of the sources.  `make_strategy` sets one
 up for a configuration of the truck, its cycle averages designed from the demand
 (`design_averages`); `with_force_split` adds the constant force split of the two drive
 lines, so that one block feeds both couplings of the control.
@@ -109,13 +112,16 @@ while adding little delay; the cut-off is chosen in `models.truck.plant`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Literal
 
 import numba
 import numpy as np
 from pydantic import Field, model_validator
 from scipy import signal
 
-from emr import Params, Var
+from emr import DefinitionError, Params, Var
+from emr.params import build_params
 from inversion.strategy import RuleBasedStrategy
 
 from .components import LithiumPack, UltracapacitorPack
@@ -235,237 +241,6 @@ def split_two(p_req, p_fc0, bsoc, fc_on, bsoc_min, bsoc_max, p_bat_dis, p_bat_ch
     return fc, bat, rest
 
 
-class _FilterParams(Params):
-    """Parameters shared by both strategies."""
-
-    p_avg: float = Field(description="average bus demand of the cycle, start threshold of the fuel cell [W]")
-    p_fc_min: float = Field(6.5e3, ge=0, description="fuel-cell power floor once started (5 % of 130 kW) [W]")
-    p_fc_max: float = Field(gt=0, description="largest fuel-cell power at the bus [W]")
-    b0: float = Field(description="Butterworth numerator b0 [-]")
-    b1: float = Field(description="Butterworth numerator b1 [-]")
-    b2: float = Field(description="Butterworth numerator b2 [-]")
-    a1: float = Field(description="Butterworth denominator a1 [-]")
-    a2: float = Field(description="Butterworth denominator a2 [-]")
-    cutoff_hz: float = Field(gt=0, description="cut-off of the filter (for reports) [Hz]")
-    bsoc_min: float = Field(0.4, ge=0, le=1, description="battery SOC lower limit BSOCmin (Table 6) [-]")
-    bsoc_max: float = Field(0.8, ge=0, le=1, description="battery SOC upper limit BSOCmax (Table 6) [-]")
-    p_bat_dis: float = Field(gt=0, description="battery discharge power limit at the bus [W]")
-    p_bat_ch: float = Field(gt=0, description="battery charge power limit at the bus [W]")
-    soc_band: float = Field(0.0, ge=0, lt=0.2, description="SOC band over which a storage's power limit falls to "
-                            "zero before its SOC limit; 0: the switches of section 4.1 [-]")
-
-    @model_validator(mode="after")
-    def _limits(self):
-        if not self.bsoc_min < self.bsoc_max:
-            raise ValueError(f"battery SOC limits contradict each other: BSOCmin = {self.bsoc_min} is not "
-                             f"below BSOCmax = {self.bsoc_max}")
-        if not self.p_fc_min < self.p_fc_max:
-            raise ValueError(f"fuel-cell floor {self.p_fc_min} W is not below its maximum {self.p_fc_max} W")
-        return self
-
-
-class _Filtered(RuleBasedStrategy, abstract=True):
-    """Fuel-cell part shared by both strategies: start latch and Butterworth filter."""
-
-    kind = "strategy"
-    sample_time = SAMPLE_TIME
-    discrete = {"p_lp": Var("W", "low-pass-filtered demand P_low-pass_req", 0.0),
-                "z1": Var("W", "filter state 1 (transposed direct form II)", 0.0),
-                "z2": Var("W", "filter state 2", 0.0),
-                "fc_on": Var("-", "1 once the fuel cell has started", 0.0)}
-
-    @staticmethod
-    def p_req(p, u_bus, i_load):
-        return u_bus * i_load
-
-    @staticmethod
-    def next_p_lp(p, p_req, z1):
-        return p.b0 * p_req + z1
-
-    @staticmethod
-    def next_z1(p, p_req, z1, z2):
-        y = p.b0 * p_req + z1
-        return p.b1 * p_req - p.a1 * y + z2
-
-    @staticmethod
-    def next_z2(p, p_req, z1):
-        y = p.b0 * p_req + z1
-        return p.b2 * p_req - p.a2 * y
-
-    @staticmethod
-    def next_fc_on(p, fc_on, p_req):
-        if fc_on > 0.5 or p_req > p.p_avg:
-            return 1.0
-        return 0.0
-
-    @staticmethod
-    def p_fc_rule(p, fc_on, p_lp):
-        if fc_on < 0.5:
-            return 0.0
-        return min(max(p_lp, p.p_fc_min), p.p_fc_max)
-
-    @staticmethod
-    def d_e_short_pos(p, p_short):
-        return max(p_short, 0.0)
-
-    @staticmethod
-    def d_e_short_neg(p, p_short):
-        return max(-p_short, 0.0)
-
-    @classmethod
-    def filter_params(cls, cutoff_hz: float, sample_time: float = SAMPLE_TIME) -> dict:
-        """The filter fields of the parameters, designed by `butterworth`."""
-        b, a = butterworth(cutoff_hz, sample_time)
-        return {"b0": b[0], "b1": b[1], "b2": b[2], "a1": a[1], "a2": a[2], "cutoff_hz": cutoff_hz}
-
-
-_COMMON_INPUTS = {"u_bus": Var("V", "measured bus voltage", 0.0),
-                  "i_load": Var("A", "measured current drawn by the drives", 0.0),
-                  "bsoc": Var("-", "measured battery SOC", 0.6)}
-_COMMON_STATES = {"e_short_pos": Var("J", "demand energy no source could serve within its limits", 0.0),
-                  "e_short_neg": Var("J", "braking energy no source could absorb within its limits", 0.0)}
-
-
-class ThreeSourceStrategy(_Filtered):
-    """Energy management of the fuel-cell + ultracapacitor + battery truck (section 4.1).
-
-    Outputs the bus-side power references ``p_fc_ref``, ``p_bat_ref``, ``p_cap_ref`` and
-    the unplaceable remainder ``p_short`` (see the module docstring for the rules).
-
-    .. math:: P_{fc} + P_{bat} + P_{cap} + P_{short} = P_{req}
-    """
-
-    class Params(_FilterParams):
-        p_avg_hyb: float = Field(ge=0, description="average positive hybrid demand P_avg_bat_cap [W]")
-        bat_share: float = Field(0.4, ge=0, le=1, description="battery share above the average hybrid demand (2/5) [-]")
-        usoc_low: float = Field(0.4, ge=0, le=1, description="USOC below which the battery serves all [-]")
-        usoc_high: float = Field(0.8, ge=0, le=1, description="USOC above which the battery absorbs all [-]")
-        usoc_min: float = Field(0.25, ge=0, le=1, description="USOCmin (Table 7) [-]")
-        usoc_max: float = Field(0.9, ge=0, le=1, description="USOCmax (Table 7) [-]")
-        i_cap_max: float = Field(gt=0, description="ultracapacitor pack current limit [A]")
-        u_cap_max: float = Field(gt=0, description="ultracapacitor pack maximum voltage u_c,max [V]")
-        has_battery: bool = Field(True, description="False once the trailer and its battery are unhooked")
-
-        @model_validator(mode="after")
-        def _usoc(self):
-            if not self.usoc_min < self.usoc_low < self.usoc_high < self.usoc_max:
-                raise ValueError("ultracapacitor SOC limits contradict each other: need USOCmin < 0.4-rule "
-                                 f"< 0.8-rule < USOCmax, got {self.usoc_min}, {self.usoc_low}, "
-                                 f"{self.usoc_high}, {self.usoc_max}")
-            return self
-
-    inputs = {**_COMMON_INPUTS, "usoc": Var("-", "measured ultracapacitor SOC", 0.7)}
-    states = dict(_COMMON_STATES)
-    internals = {"p_req": Var("W", "measured bus demand P_req"),
-                 "p_fc_rule": Var("W", "fuel-cell power of rule 1 before saturation"),
-                 "p_fc_ref": Var("W", "fuel-cell power reference at the bus"),
-                 "p_bat_ref": Var("W", "battery power reference at the bus"),
-                 "p_cap_ref": Var("W", "ultracapacitor power reference at the bus"),
-                 "p_short": Var("W", "power no source can take within its limits"),
-                 "i_fc_ref": Var("A", "fuel-cell converter bus-current reference"),
-                 "i_cap_ref": Var("A", "ultracapacitor converter bus-current reference")}
-    measures = {"u_bus": "C_bus.u", "i_load": "C_bus.i_out", "usoc": "uc.usoc", "bsoc": "bat.soc"}
-    #: the battery branch takes the rest of the bus-current reference: its converter works
-    #: near a ratio of 1 whatever its SOC, whereas the ultracapacitor's ratio falls with USOC
-    #: (0.12 at USOC = 0.25), where it could not hold the bus against a power step
-    supplies = {"i_fc_ref": "reference:dcdc_fc.i_O", "i_cap_ref": "reference:dcdc_uc.i_O"}
-
-    def __init__(self, name: str, **params):
-        super().__init__(name, **params)
-        if not self.params.has_battery:
-            # tractor alone: no battery to measure; the ultracapacitor takes the rest
-            self.measures = {k: v for k, v in type(self).measures.items() if k != "bsoc"}
-            self.supplies = {k: v for k, v in type(self).supplies.items() if k != "i_cap_ref"}
-
-    @staticmethod
-    def i_fc_ref(p, p_fc_ref, u_bus):
-        return p_fc_ref / max(u_bus, 1.0)
-
-    @staticmethod
-    def i_cap_ref(p, p_cap_ref, u_bus):
-        return p_cap_ref / max(u_bus, 1.0)
-
-    @staticmethod
-    def next_fc_on(p, fc_on, p_req, usoc=1.0):
-        if fc_on > 0.5 or p_req > p.p_avg:
-            return 1.0
-        # added rule 4: without the battery the stack also starts when the demand exceeds
-        # what the ultracapacitor alone can give within its limits
-        if p.has_battery < 0.5 and p.soc_band > 0.0 and p_req > _cap_discharge(p, usoc):
-            return 1.0
-        return 0.0
-
-    @staticmethod
-    def p_fc_ref(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-        return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[0]
-
-    @staticmethod
-    def p_bat_ref(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-        return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[1]
-
-    @staticmethod
-    def p_cap_ref(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-        return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[2]
-
-    @staticmethod
-    def p_short(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-        return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[3]
-
-
-@numba.njit(cache=False)
-def _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-    p_cap_max = p.i_cap_max * p.u_cap_max * max(usoc, 0.0)
-    bat_dis = p.p_bat_dis if p.has_battery > 0.5 else 0.0
-    bat_ch = p.p_bat_ch if p.has_battery > 0.5 else 0.0
-    return split_three(p_req, p_fc_rule, usoc, bsoc, fc_on, p.p_avg_hyb, p.bat_share, p.usoc_low,
-                       p.usoc_high, p.usoc_min, p.usoc_max, p.bsoc_min, p.bsoc_max, p_cap_max,
-                       bat_dis, bat_ch, p.p_fc_max, p.has_battery, p.soc_band, p.p_fc_min)
-
-
-@numba.njit(cache=False)
-def _two(p, p_req, p_fc_rule, bsoc, fc_on):
-    return split_two(p_req, p_fc_rule, bsoc, fc_on, p.bsoc_min, p.bsoc_max, p.p_bat_dis, p.p_bat_ch,
-                     p.p_fc_max, p.soc_band)
-
-
-class TwoSourceStrategy(_Filtered):
-    """Energy management of the fuel-cell + battery counterpart (section 4.2).
-
-    The fuel-cell rule is that of `ThreeSourceStrategy`; the battery takes all of
-    :math:`P_{bat\\_cap} = P_{req} - P_{fc}`, within its limits.
-    """
-
-    class Params(_FilterParams):
-        pass
-
-    inputs = dict(_COMMON_INPUTS)
-    states = dict(_COMMON_STATES)
-    internals = {"p_req": Var("W", "measured bus demand P_req"),
-                 "p_fc_rule": Var("W", "fuel-cell power of rule 1 before saturation"),
-                 "p_fc_ref": Var("W", "fuel-cell power reference at the bus"),
-                 "p_bat_ref": Var("W", "battery power reference at the bus"),
-                 "p_short": Var("W", "power no source can take within its limits"),
-                 "i_fc_ref": Var("A", "fuel-cell converter bus-current reference")}
-    measures = {"u_bus": "C_bus.u", "i_load": "C_bus.i_out", "bsoc": "bat.soc"}
-    #: the battery branch takes the rest of the bus-current reference
-    supplies = {"i_fc_ref": "reference:dcdc_fc.i_O"}
-
-    @staticmethod
-    def i_fc_ref(p, p_fc_ref, u_bus):
-        return p_fc_ref / max(u_bus, 1.0)
-
-    @staticmethod
-    def p_fc_ref(p, p_req, p_fc_rule, bsoc, fc_on):
-        return _two(p, p_req, p_fc_rule, bsoc, fc_on)[0]
-
-    @staticmethod
-    def p_bat_ref(p, p_req, p_fc_rule, bsoc, fc_on):
-        return _two(p, p_req, p_fc_rule, bsoc, fc_on)[1]
-
-    @staticmethod
-    def p_short(p, p_req, p_fc_rule, bsoc, fc_on):
-        return _two(p, p_req, p_fc_rule, bsoc, fc_on)[2]
-
 # --- added rule 2: the speed governor -------------------------------------------------------
 @numba.njit(cache=False)
 def govern(v_gov, v_ahead, sample_time, p_avail, mass, f_roll, k_aero, eta, v_eps):
@@ -487,83 +262,25 @@ def govern(v_gov, v_ahead, sample_time, p_avail, mass, f_roll, k_aero, eta, v_ep
     return v_free, 1.0
 
 
-class _GovernorParams(Params):
-    """Parameters of the speed governor (added rule 2)."""
+# --- added rule 5: the braking distribution ----------------------------------------------------
+@numba.njit(cache=False)
+def friction_force(f_dem, v, p_absorb, eta, margin, v_eps, f_max):
+    """Friction-brake force reference [N] (<= 0): the braking force the storages cannot take.
 
-    mass: float = Field(gt=0, description="vehicle mass of the governor's road model [kg]")
-    f_roll: float = Field(ge=0, description="rolling resistance m g C_r [N]")
-    k_aero: float = Field(ge=0, description="aerodynamic coefficient ρ C_d A / 2 [kg/m]")
-    eta_drive: float = Field(gt=0, le=1, description="drive efficiency between bus and wheel [-]")
-    margin: float = Field(0.95, gt=0, le=1, description="share of the available power the governor plans with, "
-                          "leaving the rest to the speed loop's transients [-]")
-    v_eps: float = Field(1.0, gt=0, description="speed below which the power limit is read at v_eps [m/s]")
+    The storages can take :math:`P_{abs}` at the bus within their charge limits (the fuel
+    cell's own power goes to zero first, as in the split's saturation); braking at
+    the wheels gives the bus :math:`\\eta |F| v`, so the regenerative path takes at most
+    :math:`F_{regen} = m_r P_{abs} / (\\eta \\max(v, v_\\epsilon))` and the brakes the rest,
+    up to their largest force (beyond it the regenerative path takes the remainder, and the
+    strategy reports it as braking beyond the limits):
 
-
-def _governed_class(base, avail):
-    """``base`` with the speed governor: it supplies the reference of ``chassis.v``."""
-
-    class Governed(base):
-        __doc__ = (f"`{base.__name__}` with the speed governor (added rule 2): the speed reference "
-                   "follows the profile where the sources can give the power within their limits.")
-
-        class Params(base.Params, _GovernorParams):
-            pass
-
-        inputs = {**base.inputs, "v": Var("m/s", "measured vehicle speed", 0.0),
-                  "v_profile": Var("m/s", "speed of the profile to follow (run input)", 0.0),
-                  "v_ahead": Var("m/s", "speed of the profile one sample ahead (run input)", 0.0)}
-        discrete = {**base.discrete,
-                    "v_gov": Var("m/s", "speed reference of the vehicle (governed profile)", 0.0),
-                    "limited": Var("-", "1 while the sources' limits hold the vehicle behind the profile", 0.0),
-                    "v_last": Var("m/s", "speed reference decided at the previous sample", 0.0),
-                    "t_gov": Var("s", "time of the last sample of the governor", 0.0)}
-        states = {**base.states,
-                  "x_behind": Var("m", "distance the vehicle is behind the profile", 0.0),
-                  "t_limited": Var("s", "time the sources' limits held the vehicle back", 0.0)}
-        internals = {**base.internals,
-                     "p_avail": Var("W", "largest bus power the sources can give within their limits"),
-                     "v_ref": Var("m/s", "speed reference of the vehicle, linear between the governor's samples")}
-        measures = {**base.measures, "v": "chassis.v"}
-        supplies = {**base.supplies, "v_ref": "reference:chassis.v"}
-        p_avail = staticmethod(avail)
-
-        @staticmethod
-        def next_v_gov(p, v_gov, v_ahead, p_avail):
-            return govern(v_gov, v_ahead, SAMPLE_TIME, p.margin * p_avail, p.mass, p.f_roll, p.k_aero,
-                          p.eta_drive, p.v_eps)[0]
-
-        @staticmethod
-        def next_limited(p, v_gov, v_ahead, p_avail):
-            return govern(v_gov, v_ahead, SAMPLE_TIME, p.margin * p_avail, p.mass, p.f_roll, p.k_aero,
-                          p.eta_drive, p.v_eps)[1]
-
-        @staticmethod
-        def next_v_last(p, v_gov):
-            return v_gov
-
-        @staticmethod
-        def next_t_gov(p, t):
-            return t
-
-        @staticmethod
-        def v_ref(p, t, v_gov, v_last, t_gov):
-            # the decided speeds joined linearly: where the profile is followed, its 1 s
-            # samples fall on the governor's samples and this is the profile itself
-            w = min(max((t - t_gov) / SAMPLE_TIME, 0.0), 1.0)
-            return v_last + (v_gov - v_last) * w
-
-        @staticmethod
-        def d_x_behind(p, v_profile, v):
-            return v_profile - v
-
-        @staticmethod
-        def d_t_limited(p, limited):
-            return limited
-
-    Governed.__name__ = Governed.__qualname__ = f"Governed{base.__name__}"
-    return Governed
+    .. math:: F_{fb} = \\max(\\min(F_{dem} + F_{regen}, 0), -F_{fb,max})
+    """
+    f_regen = margin * max(p_absorb, 0.0) / (eta * max(abs(v), v_eps))
+    return max(min(f_dem + f_regen, 0.0), -f_max)
 
 
+# --- the splits and limits read from the block's parameters ---------------------------------
 @numba.njit(cache=False)
 def _cap_discharge(p, usoc):
     """Discharge limit of the ultracapacitor at ``usoc`` [W]: down to USOCmin with the battery,
@@ -573,6 +290,129 @@ def _cap_discharge(p, usoc):
     return envelope(usoc, floor, p.usoc_max, p.soc_band, p_cap_max, p_cap_max)[0]
 
 
+@numba.njit(cache=False)
+def _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
+    p_cap_max = p.i_cap_max * p.u_cap_max * max(usoc, 0.0)
+    bat_dis = p.p_bat_dis if p.has_battery > 0.5 else 0.0
+    bat_ch = p.p_bat_ch if p.has_battery > 0.5 else 0.0
+    return split_three(p_req, p_fc_rule, usoc, bsoc, fc_on, p.p_avg_hyb, p.bat_share, p.usoc_low,
+                       p.usoc_high, p.usoc_min, p.usoc_max, p.bsoc_min, p.bsoc_max, p_cap_max,
+                       bat_dis, bat_ch, p.p_fc_max, p.has_battery, p.soc_band, p.p_fc_min)
+
+
+@numba.njit(cache=False)
+def _two(p, p_req, p_fc_rule, bsoc, fc_on):
+    return split_two(p_req, p_fc_rule, bsoc, fc_on, p.bsoc_min, p.bsoc_max, p.p_bat_dis, p.p_bat_ch,
+                     p.p_fc_max, p.soc_band)
+
+
+@numba.njit(cache=False)
+def _absorb_three(p, usoc, bsoc):
+    p_cap_max = p.i_cap_max * p.u_cap_max * max(usoc, 0.0)
+    cap_lo = envelope(usoc, p.usoc_min, p.usoc_max, p.soc_band, p_cap_max, p_cap_max)[1]
+    bat_lo = 0.0
+    if p.has_battery > 0.5:
+        bat_lo = envelope(bsoc, p.bsoc_min, p.bsoc_max, p.soc_band, p.p_bat_dis, p.p_bat_ch)[1]
+    # the fuel cell's own power goes to zero first (the saturation of the split): the storages
+    # take all the braking power at the bus
+    return -cap_lo - bat_lo
+
+
+@numba.njit(cache=False)
+def _absorb_two(p, bsoc):
+    return -envelope(bsoc, p.bsoc_min, p.bsoc_max, p.soc_band, p.p_bat_dis, p.p_bat_ch)[1]
+
+
+# --- the rules of the block, part by part ----------------------------------------------------
+# Each is a relation of `TruckStrategy` (its name there is the key of the tables below): plain
+# functions, so that the parameters choose which of them the block holds.  Rule 1: the fuel
+# cell's start latch and low-pass filter (both splits).
+def _p_req(p, u_bus, i_load):
+    return u_bus * i_load
+
+
+def _next_p_lp(p, p_req, z1):
+    return p.b0 * p_req + z1
+
+
+def _next_z1(p, p_req, z1, z2):
+    y = p.b0 * p_req + z1
+    return p.b1 * p_req - p.a1 * y + z2
+
+
+def _next_z2(p, p_req, z1):
+    y = p.b0 * p_req + z1
+    return p.b2 * p_req - p.a2 * y
+
+
+def _next_fc_on(p, fc_on, p_req):
+    if fc_on > 0.5 or p_req > p.p_avg:
+        return 1.0
+    return 0.0
+
+
+def _next_fc_on_three(p, fc_on, p_req, usoc=1.0):
+    if fc_on > 0.5 or p_req > p.p_avg:
+        return 1.0
+    # added rule 4: without the battery the stack also starts when the demand exceeds
+    # what the ultracapacitor alone can give within its limits
+    if p.has_battery < 0.5 and p.soc_band > 0.0 and p_req > _cap_discharge(p, usoc):
+        return 1.0
+    return 0.0
+
+
+def _p_fc_rule(p, fc_on, p_lp):
+    if fc_on < 0.5:
+        return 0.0
+    return min(max(p_lp, p.p_fc_min), p.p_fc_max)
+
+
+def _d_e_short_pos(p, p_short):
+    return max(p_short, 0.0)
+
+
+def _d_e_short_neg(p, p_short):
+    return max(-p_short, 0.0)
+
+
+def _i_fc_ref(p, p_fc_ref, u_bus):
+    return p_fc_ref / max(u_bus, 1.0)
+
+
+def _i_cap_ref(p, p_cap_ref, u_bus):
+    return p_cap_ref / max(u_bus, 1.0)
+
+
+# rules 2 and 3: the split of the hybrid demand between three or two sources
+def _p_fc_ref_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
+    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[0]
+
+
+def _p_bat_ref_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
+    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[1]
+
+
+def _p_cap_ref_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
+    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[2]
+
+
+def _p_short_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
+    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[3]
+
+
+def _p_fc_ref_two(p, p_req, p_fc_rule, bsoc, fc_on):
+    return _two(p, p_req, p_fc_rule, bsoc, fc_on)[0]
+
+
+def _p_bat_ref_two(p, p_req, p_fc_rule, bsoc, fc_on):
+    return _two(p, p_req, p_fc_rule, bsoc, fc_on)[1]
+
+
+def _p_short_two(p, p_req, p_fc_rule, bsoc, fc_on):
+    return _two(p, p_req, p_fc_rule, bsoc, fc_on)[2]
+
+
+# added rule 2: the speed governor
 def _p_avail_three(p, usoc, bsoc):
     cap = _cap_discharge(p, usoc)
     bat = 0.0
@@ -586,8 +426,351 @@ def _p_avail_two(p, bsoc):
     return p.p_fc_max + bat
 
 
-GovernedThreeSourceStrategy = _governed_class(ThreeSourceStrategy, _p_avail_three)
-GovernedTwoSourceStrategy = _governed_class(TwoSourceStrategy, _p_avail_two)
+def _next_v_gov(p, v_gov, v_ahead, p_avail):
+    return govern(v_gov, v_ahead, SAMPLE_TIME, p.margin * p_avail, p.mass, p.f_roll, p.k_aero,
+                  p.eta_drive, p.v_eps)[0]
+
+
+def _next_limited(p, v_gov, v_ahead, p_avail):
+    return govern(v_gov, v_ahead, SAMPLE_TIME, p.margin * p_avail, p.mass, p.f_roll, p.k_aero,
+                  p.eta_drive, p.v_eps)[1]
+
+
+def _next_v_last(p, v_gov):
+    return v_gov
+
+
+def _next_t_gov(p, t):
+    return t
+
+
+def _v_ref(p, t, v_gov, v_last, t_gov):
+    # the decided speeds joined linearly: where the profile is followed, its 1 s
+    # samples fall on the governor's samples and this is the profile itself
+    w = min(max((t - t_gov) / SAMPLE_TIME, 0.0), 1.0)
+    return v_last + (v_gov - v_last) * w
+
+
+def _d_x_behind(p, v_profile, v):
+    return v_profile - v
+
+
+def _d_t_limited(p, limited):
+    return limited
+
+
+# the wheel coupling's force split
+def _k_tr(p):
+    return p.k_tr
+
+
+def _k_tl(p):
+    return p.k_tl
+
+
+# added rule 5: the friction brakes
+def _p_absorb_three(p, usoc, bsoc):
+    return _absorb_three(p, usoc, bsoc)
+
+
+def _p_absorb_two(p, bsoc):
+    return _absorb_two(p, bsoc)
+
+
+def _f_fb(p, F_dem, v_meas, p_absorb):
+    return friction_force(F_dem, v_meas, p_absorb, p.eta_regen, p.regen_margin, p.v_regen_eps, p.f_fb_max)
+
+
+def _d_e_friction(p, F_fb, v_meas):
+    return -F_fb * v_meas
+
+
+# --- the block ------------------------------------------------------------------------------
+THREE, TWO = 3, 2
+
+#: Fields of each optional part of `TruckStrategy.Params`: a part that is off keeps them at
+#: their defaults, a part that is on needs those in ``_REQUIRED`` given.
+_PART_FIELDS = {
+    "sources": ("p_avg_hyb", "bat_share", "usoc_low", "usoc_high", "usoc_min", "usoc_max", "i_cap_max",
+                "u_cap_max", "has_battery"),
+    "governed": ("mass", "f_roll", "k_aero", "eta_drive", "margin", "v_eps"),
+    "force_split": ("k_tr", "k_tl"),
+    "braked": ("eta_regen", "regen_margin", "v_regen_eps", "f_fb_max"),
+}
+#: Each part's name in messages, and the parameter that leaves it out.
+_PART_LABELS = {"sources": ("the three-source split", "sources=2"), "governed": ("the speed governor", "governed=False"),
+                "force_split": ("the force split", "force_split=False"), "braked": ("the friction brakes", "braked=False")}
+#: Fields without a meaningful default: a part that is on needs them given, those of
+#: ``_POSITIVE`` above zero (their default 0 only stands for a part that is off).
+_REQUIRED = {"p_avg_hyb", "i_cap_max", "u_cap_max", "mass", "f_roll", "k_aero", "eta_drive", "k_tr", "k_tl",
+             "eta_regen", "f_fb_max"}
+_POSITIVE = {"i_cap_max", "u_cap_max", "mass", "eta_drive", "eta_regen", "f_fb_max"}
+
+
+def _tables(sources: int, has_battery: bool, governed: bool, force_split: bool, braked: bool) -> dict:
+    """Variables, measures, supplies and relations of the block for one choice of its parts.
+
+    Each part adds its own after those of the parts before it (rules 1–3, the governor, the
+    force split, the brakes), so that a block's tables are in one order whatever its parts.
+    """
+    three = sources == THREE
+    inputs = {"u_bus": Var("V", "measured bus voltage", 0.0),
+              "i_load": Var("A", "measured current drawn by the drives", 0.0),
+              "bsoc": Var("-", "measured battery SOC", 0.6)}
+    discrete = {"p_lp": Var("W", "low-pass-filtered demand P_low-pass_req", 0.0),
+                "z1": Var("W", "filter state 1 (transposed direct form II)", 0.0),
+                "z2": Var("W", "filter state 2", 0.0),
+                "fc_on": Var("-", "1 once the fuel cell has started", 0.0)}
+    states = {"e_short_pos": Var("J", "demand energy no source could serve within its limits", 0.0),
+              "e_short_neg": Var("J", "braking energy no source could absorb within its limits", 0.0)}
+    internals = {"p_req": Var("W", "measured bus demand P_req"),
+                 "p_fc_rule": Var("W", "fuel-cell power of rule 1 before saturation"),
+                 "p_fc_ref": Var("W", "fuel-cell power reference at the bus"),
+                 "p_bat_ref": Var("W", "battery power reference at the bus")}
+    measures = {"u_bus": "C_bus.u", "i_load": "C_bus.i_out"}
+    #: the battery branch takes the rest of the bus-current reference: its converter works
+    #: near a ratio of 1 whatever its SOC, whereas the ultracapacitor's ratio falls with USOC
+    #: (0.12 at USOC = 0.25), where it could not hold the bus against a power step; without
+    #: the battery (the tractor alone, an ordinary trailer) the ultracapacitor takes the rest
+    supplies = {"i_fc_ref": "reference:dcdc_fc.i_O"}
+    rules = {"p_req": _p_req, "next_p_lp": _next_p_lp, "next_z1": _next_z1, "next_z2": _next_z2,
+             "next_fc_on": _next_fc_on_three if three else _next_fc_on, "p_fc_rule": _p_fc_rule,
+             "d_e_short_pos": _d_e_short_pos, "d_e_short_neg": _d_e_short_neg, "i_fc_ref": _i_fc_ref}
+    if three:
+        inputs["usoc"] = Var("-", "measured ultracapacitor SOC", 0.7)
+        internals["p_cap_ref"] = Var("W", "ultracapacitor power reference at the bus")
+        measures["usoc"] = "uc.usoc"
+        if has_battery:
+            supplies["i_cap_ref"] = "reference:dcdc_uc.i_O"
+        rules.update(i_cap_ref=_i_cap_ref, p_fc_ref=_p_fc_ref_three, p_bat_ref=_p_bat_ref_three,
+                     p_cap_ref=_p_cap_ref_three, p_short=_p_short_three)
+    else:
+        rules.update(p_fc_ref=_p_fc_ref_two, p_bat_ref=_p_bat_ref_two, p_short=_p_short_two)
+    if has_battery:
+        measures["bsoc"] = "bat.soc"
+    internals["p_short"] = Var("W", "power no source can take within its limits")
+    internals["i_fc_ref"] = Var("A", "fuel-cell converter bus-current reference")
+    if three:
+        internals["i_cap_ref"] = Var("A", "ultracapacitor converter bus-current reference")
+    if governed:
+        inputs.update(v=Var("m/s", "measured vehicle speed", 0.0),
+                      v_profile=Var("m/s", "speed of the profile to follow (run input)", 0.0),
+                      v_ahead=Var("m/s", "speed of the profile one sample ahead (run input)", 0.0))
+        discrete.update(v_gov=Var("m/s", "speed reference of the vehicle (governed profile)", 0.0),
+                        limited=Var("-", "1 while the sources' limits hold the vehicle behind the profile", 0.0),
+                        v_last=Var("m/s", "speed reference decided at the previous sample", 0.0),
+                        t_gov=Var("s", "time of the last sample of the governor", 0.0))
+        states.update(x_behind=Var("m", "distance the vehicle is behind the profile", 0.0),
+                      t_limited=Var("s", "time the sources' limits held the vehicle back", 0.0))
+        internals.update(p_avail=Var("W", "largest bus power the sources can give within their limits"),
+                         v_ref=Var("m/s", "speed reference of the vehicle, linear between the governor's samples"))
+        measures["v"] = "chassis.v"
+        supplies["v_ref"] = "reference:chassis.v"
+        rules.update(p_avail=_p_avail_three if three else _p_avail_two, next_v_gov=_next_v_gov,
+                     next_limited=_next_limited, next_v_last=_next_v_last, next_t_gov=_next_t_gov, v_ref=_v_ref,
+                     d_x_behind=_d_x_behind, d_t_limited=_d_t_limited)
+    if force_split:
+        internals.update(k_tr=Var("-", "distribution criterion k_D of 'wheel_tr.F'"),
+                         k_tl=Var("-", "distribution criterion k_D of 'wheel_tl.F'"))
+        supplies.update(k_tr="ratio:wheel_tr.F", k_tl="ratio:wheel_tl.F")
+        rules.update(k_tr=_k_tr, k_tl=_k_tl)
+    if braked:
+        inputs.update(F_dem=Var("N", "force reference of the wheels and brakes together", 0.0),
+                      v_meas=Var("m/s", "measured vehicle speed", 0.0))
+        internals.update(p_absorb=Var("W", "braking power at the bus the storages can take within their limits"),
+                         F_fb=Var("N", "friction-brake force reference (<= 0)"))
+        states["e_friction"] = Var("J", "energy the friction brakes took", 0.0)
+        measures.update(F_dem="ref:brakes.F", v_meas="chassis.v")
+        supplies["F_fb"] = "reference:fb.F"
+        rules.update(p_absorb=_p_absorb_three if three else _p_absorb_two, F_fb=_f_fb, d_e_friction=_d_e_friction)
+    return {"inputs": inputs, "discrete": discrete, "states": states, "internals": internals,
+            "measures": measures, "supplies": supplies, "relations": rules}
+
+
+def _parts_of(p) -> tuple:
+    return p.sources, bool(p.has_battery), bool(p.governed), bool(p.force_split), bool(p.braked)
+
+
+#: The tables of the default parameters (three sources, no optional part): what the class declares.
+_DEFAULT = _tables(THREE, True, False, False, False)
+
+
+class TruckStrategy(RuleBasedStrategy):
+    """Energy management of the truck (section 4.1), its parts chosen by its parameters.
+
+    One block class for every truck: its parameters choose the parts it holds, each part
+    adding its variables, measures, supplies and rules to those of rules 1–3 (the module
+    docstring gives the rules):
+
+    * ``sources`` — the split of the hybrid demand: ``3``, fuel cell + ultracapacitor +
+      battery (the proposed truck; ``has_battery=False``: the tractor alone or an ordinary
+      trailer, added rule 4), outputs ``p_fc_ref``, ``p_bat_ref``, ``p_cap_ref``,
+      ``p_short``; ``2``, fuel cell + battery (section 4.2's counterpart), without
+      ``p_cap_ref``.  Both satisfy :math:`P_{fc} + P_{bat} + P_{cap} + P_{short} = P_{req}`;
+    * ``governed`` — the speed governor (added rule 2): the block supplies the reference of
+      ``chassis.v``;
+    * ``force_split`` — the block supplies the wheel coupling's constant force split
+      (``k_tr``, ``k_tl``), so that one block feeds both couplings of the control;
+    * ``braked`` — the block supplies the friction brakes' force reference (added rule 5).
+
+    Model files name it ``TruckStrategy`` whatever its parts: the parts are parameters, and
+    the block read back holds the same ones.  `make_strategy`, `with_force_split` and
+    `with_brakes` set it up for a configuration of the truck.
+
+    Which numbers are the paper's: the rules' thresholds and shares (USOC 0.4 / 0.8, 2/5 of
+    the battery), BSOCmin / BSOCmax (Table 6), USOCmin / USOCmax (Table 7), the fuel cell's
+    floor of 5 % (Table 2).  Assumptions (module docstring): the filter (second order, its
+    cut-off chosen in `models.truck.plant`), the SOC band of the envelopes (0.02), the
+    governor's margin (0.95), the brakes' regenerative margin (0.9) and the speeds below
+    which the limits are read at 1 m/s.
+
+    Examples
+    --------
+    >>> ems = TruckStrategy("ems", sources=2, p_avg=50e3, p_fc_max=92e3, p_bat_dis=100e3, p_bat_ch=60e3,
+    ...                     **TruckStrategy.filter_params(0.01))
+    >>> sorted(ems.supplies)
+    ['i_fc_ref']
+    """
+
+    class Params(Params):
+        # which parts the block holds
+        sources: Literal[2, 3] = Field(THREE, description="sources the hybrid demand is split between: 3, fuel cell "
+                                       "+ ultracapacitor + battery (section 4.1); 2, fuel cell + battery (section 4.2) "
+                                       "[-]")
+        governed: bool = Field(False, description="the speed governor (added rule 2): the block supplies the speed "
+                               "reference of chassis.v")
+        force_split: bool = Field(False, description="the block supplies the wheel coupling's force split k_tr, k_tl "
+                                  "(a trailer hooked)")
+        braked: bool = Field(False, description="the block supplies the friction brakes' force reference (added "
+                             "rule 5)")
+        # rule 1 and the limits of both splits
+        p_avg: float = Field(description="average bus demand of the cycle, start threshold of the fuel cell [W]")
+        p_fc_min: float = Field(6.5e3, ge=0, description="fuel-cell power floor once started (5 % of 130 kW) [W]")
+        p_fc_max: float = Field(gt=0, description="largest fuel-cell power at the bus [W]")
+        b0: float = Field(description="Butterworth numerator b0 [-]")
+        b1: float = Field(description="Butterworth numerator b1 [-]")
+        b2: float = Field(description="Butterworth numerator b2 [-]")
+        a1: float = Field(description="Butterworth denominator a1 [-]")
+        a2: float = Field(description="Butterworth denominator a2 [-]")
+        cutoff_hz: float = Field(gt=0, description="cut-off of the filter (for reports) [Hz]")
+        bsoc_min: float = Field(0.4, ge=0, le=1, description="battery SOC lower limit BSOCmin (Table 6) [-]")
+        bsoc_max: float = Field(0.8, ge=0, le=1, description="battery SOC upper limit BSOCmax (Table 6) [-]")
+        p_bat_dis: float = Field(gt=0, description="battery discharge power limit at the bus [W]")
+        p_bat_ch: float = Field(gt=0, description="battery charge power limit at the bus [W]")
+        soc_band: float = Field(0.0, ge=0, lt=0.2, description="SOC band over which a storage's power limit falls to "
+                                "zero before its SOC limit; 0: the switches of section 4.1 [-]")
+        # the three-source split (sources=3)
+        p_avg_hyb: float = Field(0.0, ge=0, description="average positive hybrid demand P_avg_bat_cap; needed with "
+                                 "sources=3 [W]")
+        bat_share: float = Field(0.4, ge=0, le=1, description="battery share above the average hybrid demand (2/5) [-]")
+        usoc_low: float = Field(0.4, ge=0, le=1, description="USOC below which the battery serves all [-]")
+        usoc_high: float = Field(0.8, ge=0, le=1, description="USOC above which the battery absorbs all [-]")
+        usoc_min: float = Field(0.25, ge=0, le=1, description="USOCmin (Table 7) [-]")
+        usoc_max: float = Field(0.9, ge=0, le=1, description="USOCmax (Table 7) [-]")
+        i_cap_max: float = Field(0.0, ge=0, description="ultracapacitor pack current limit; needed with sources=3 [A]")
+        u_cap_max: float = Field(0.0, ge=0, description="ultracapacitor pack maximum voltage u_c,max; needed with "
+                                 "sources=3 [V]")
+        has_battery: bool = Field(True, description="False once the trailer and its battery are unhooked (sources=3)")
+        # the speed governor (governed=True)
+        mass: float = Field(0.0, ge=0, description="vehicle mass of the governor's road model; needed with "
+                            "governed [kg]")
+        f_roll: float = Field(0.0, ge=0, description="rolling resistance m g C_r; needed with governed [N]")
+        k_aero: float = Field(0.0, ge=0, description="aerodynamic coefficient ρ C_d A / 2; needed with governed "
+                              "[kg/m]")
+        eta_drive: float = Field(0.0, ge=0, le=1, description="drive efficiency between bus and wheel; needed with "
+                                 "governed [-]")
+        margin: float = Field(0.95, gt=0, le=1, description="share of the available power the governor plans with, "
+                              "leaving the rest to the speed loop's transients [-]")
+        v_eps: float = Field(1.0, gt=0, description="speed below which the power limit is read at v_eps [m/s]")
+        # the force split (force_split=True)
+        k_tr: float = Field(0.0, ge=0, description="force-split ratio k_D of the tractor (unit mass); needed with "
+                            "force_split [-]")
+        k_tl: float = Field(0.0, ge=0, description="force-split ratio k_D of the trailer (unit mass); needed with "
+                            "force_split [-]")
+        # the friction brakes (braked=True)
+        eta_regen: float = Field(0.0, ge=0, le=1, description="drive efficiency between wheel and bus in braking; "
+                                 "needed with braked [-]")
+        regen_margin: float = Field(0.9, gt=0, le=1, description="share of the storages' charge limits the "
+                                    "regenerative path plans with [-]")
+        v_regen_eps: float = Field(1.0, gt=0, description="speed below which the regenerative force limit is "
+                                   "read at v_regen_eps [m/s]")
+        f_fb_max: float = Field(0.0, ge=0, description="largest friction-brake force; needed with braked [N]")
+
+        @model_validator(mode="after")
+        def _limits(self):
+            if not self.bsoc_min < self.bsoc_max:
+                raise ValueError(f"battery SOC limits contradict each other: BSOCmin = {self.bsoc_min} is not "
+                                 f"below BSOCmax = {self.bsoc_max}")
+            if not self.p_fc_min < self.p_fc_max:
+                raise ValueError(f"fuel-cell floor {self.p_fc_min} W is not below its maximum {self.p_fc_max} W")
+            if not self.usoc_min < self.usoc_low < self.usoc_high < self.usoc_max:
+                raise ValueError("ultracapacitor SOC limits contradict each other: need USOCmin < 0.4-rule "
+                                 f"< 0.8-rule < USOCmax, got {self.usoc_min}, {self.usoc_low}, "
+                                 f"{self.usoc_high}, {self.usoc_max}")
+            return self
+
+        @model_validator(mode="after")
+        def _parts(self):
+            # a part that is off has no use for its fields: one given a value is a mistake
+            # (a governor's mass on a block without the governor), and a part that is on
+            # needs the fields without a default
+            on = {"sources": self.sources == THREE, "governed": self.governed, "force_split": self.force_split,
+                  "braked": self.braked}
+            fields = type(self).model_fields
+            problems = []
+            for part, names in _PART_FIELDS.items():
+                label, off = _PART_LABELS[part]
+                for f in names:
+                    value = getattr(self, f)
+                    if not on[part]:
+                        if value != fields[f].default:
+                            problems.append(f"'{f}' = {value!r} is a parameter of {label}, which the block does "
+                                            f"not hold ({off}): leave it out")
+                    elif f in _REQUIRED and f not in self.model_fields_set:
+                        problems.append(f"{label} needs '{f}' ({fields[f].description})")
+                    elif f in _POSITIVE and not value > 0.0:
+                        problems.append(f"{label} needs '{f}' > 0, got {value!r}")
+            if self.force_split and not self.k_tr + self.k_tl > 0.0:
+                problems.append(f"the force split needs ratios that do not sum to 0, got k_tr = {self.k_tr}, "
+                                f"k_tl = {self.k_tl}")
+            if problems:
+                raise ValueError("invalid combination of parts: " + "; ".join(problems))
+            return self
+
+    kind = "strategy"
+    sample_time = SAMPLE_TIME
+    # the variables, measures, supplies and relations follow the parameters (`_tables`): the
+    # element checks them per instance, as for a block whose ports follow its parameters
+    dynamic_ports = True
+    inputs = _DEFAULT["inputs"]
+    discrete = _DEFAULT["discrete"]
+    states = _DEFAULT["states"]
+    internals = _DEFAULT["internals"]
+    measures = _DEFAULT["measures"]
+    supplies = _DEFAULT["supplies"]
+
+    def __init__(self, name: str, *, inverts: str | None = None, sample_time: float | None = None, **params):
+        # the tables of the chosen parts are in place before the element is built, which
+        # checks them against the relations (`make_relations`)
+        tables = _tables(*_parts_of(build_params(self.Params, name, params)))
+        for key in ("inputs", "discrete", "states", "internals", "measures", "supplies"):
+            setattr(self, key, tables[key])
+        super().__init__(name, inverts=inverts, sample_time=sample_time, **params)
+
+    def make_relations(self) -> dict[str, Callable]:
+        """The rules of the parts the parameters choose (see the class docstring)."""
+        return _tables(*_parts_of(self.params))["relations"]
+
+    @property
+    def parts(self) -> dict:
+        """The parts this block holds: ``{"sources", "has_battery", "governed", "force_split", "braked"}``."""
+        return dict(zip(("sources", "has_battery", "governed", "force_split", "braked"), _parts_of(self.params)))
+
+    @classmethod
+    def filter_params(cls, cutoff_hz: float, sample_time: float = SAMPLE_TIME) -> dict:
+        """The filter fields of the parameters, designed by `butterworth`."""
+        b, a = butterworth(cutoff_hz, sample_time)
+        return {"b0": b[0], "b1": b[1], "b2": b[2], "a1": a[1], "a2": a[2], "cutoff_hz": cutoff_hz}
 
 
 def offline_fc_power(t: np.ndarray, p_req: np.ndarray, p_avg: float, p_fc_min: float, p_fc_max: float,
@@ -646,13 +829,15 @@ def fc_bus_power_max(spec: TruckSpec | None = None) -> float:
 
 
 def make_strategy(cfg: Configuration, spec: TruckSpec, t, p_req, name: str = "ems", *, speed=None,
-                  trailer_mass: float | None = None):
+                  trailer_mass: float | None = None) -> TruckStrategy:
     """The strategy block of ``cfg``, its averages designed from the demand ``(t, p_req)``.
 
-    With ``spec.keep_limits`` and a speed profile ``speed = (times [s], speeds [m/s])`` the
-    block is the governed one (`models.truck.strategy`): it keeps the storages' SOC limits and
-    supplies the vehicle's speed reference; ``trailer_mass`` is the trailer of its road
-    model (the loaded trailer by default, 0 without one).
+    Three sources with the ultracapacitor, two without.  With ``spec.keep_limits`` and a
+    speed profile ``speed = (times [s], speeds [m/s])`` the block holds the governor
+    (``governed``): it keeps the storages' SOC limits and supplies the vehicle's speed
+    reference; ``trailer_mass`` is the trailer of its road model (the loaded trailer by
+    default, 0 without one).  The force split and the brakes are added by
+    `with_force_split` and `with_brakes`.
     """
     p_fc_max = fc_bus_power_max(spec)
     p_fc_min = spec.fc_floor * spec.fc_p_max_table2
@@ -662,180 +847,56 @@ def make_strategy(cfg: Configuration, spec: TruckSpec, t, p_req, name: str = "em
     common = dict(p_avg=avg["p_avg"], p_fc_min=p_fc_min, p_fc_max=p_fc_max, bsoc_min=spec.bsoc_min,
                   bsoc_max=spec.bsoc_max, p_bat_dis=spec.bat_c_dis * bat.capacity_ah * u_nom * spec.dcdc_efficiency,
                   p_bat_ch=spec.bat_c_ch * bat.capacity_ah * u_nom / spec.dcdc_efficiency,
-                  **ThreeSourceStrategy.filter_params(spec.cutoff_hz, SAMPLE_TIME))
-    three, two = ThreeSourceStrategy, TwoSourceStrategy
+                  **TruckStrategy.filter_params(spec.cutoff_hz, SAMPLE_TIME))
     if spec.keep_limits:
         common["soc_band"] = spec.soc_band
     if spec.keep_limits and speed:
-        three, two = GovernedThreeSourceStrategy, GovernedTwoSourceStrategy
         if trailer_mass is None:
             trailer_mass = spec.m_trailer_loaded if cfg.trailer else 0.0
         m = spec.m_tractor + trailer_mass
-        common.update(mass=m, f_roll=m * GRAVITY * spec.rolling,
+        common.update(governed=True, mass=m, f_roll=m * GRAVITY * spec.rolling,
                       k_aero=0.5 * spec.air_density * spec.drag * spec.frontal_area,
                       eta_drive=spec.drive_efficiency, margin=spec.governor_margin)
     if cfg.ultracap:
         uc = UltracapacitorPack("uc")
-        return three(name, p_avg_hyb=avg["p_avg_hyb"], usoc_min=spec.usoc_min,
-                     usoc_max=spec.usoc_max, i_cap_max=spec.uc_i_max, u_cap_max=uc.u_max,
-                     has_battery=cfg.battery, **common)
-    return two(name, **common)
+        return TruckStrategy(name, sources=THREE, p_avg_hyb=avg["p_avg_hyb"], usoc_min=spec.usoc_min,
+                             usoc_max=spec.usoc_max, i_cap_max=spec.uc_i_max, u_cap_max=uc.u_max,
+                             has_battery=cfg.battery, **common)
+    return TruckStrategy(name, sources=TWO, **common)
 
 
-
-def _split_class(base):
-    class Split(base):
-        __doc__ = f"`{base.__name__}` that also supplies the force split of the wheel coupling."
-
-        class Params(base.Params):
-            k_tr: float = Field(ge=0, description="force-split ratio k_D of the tractor (unit mass) [-]")
-            k_tl: float = Field(ge=0, description="force-split ratio k_D of the trailer (unit mass) [-]")
-
-        internals = {**base.internals,
-                     "k_tr": Var("-", "distribution criterion k_D of 'wheel_tr.F'"),
-                     "k_tl": Var("-", "distribution criterion k_D of 'wheel_tl.F'")}
-        supplies = {**base.supplies, "k_tr": "ratio:wheel_tr.F", "k_tl": "ratio:wheel_tl.F"}
-
-        @staticmethod
-        def k_tr(p):
-            return p.k_tr
-
-        @staticmethod
-        def k_tl(p):
-            return p.k_tl
-
-    Split.__name__ = Split.__qualname__ = f"{base.__name__}Split"
-    return Split
+def _truck_strategy(strategy, what: str) -> TruckStrategy:
+    if not isinstance(strategy, TruckStrategy):
+        name = getattr(strategy, "name", repr(strategy))
+        raise DefinitionError(f"{what}: strategy '{name}' is a {type(strategy).__name__}, not a TruckStrategy: "
+                              "a strategy of your own declares that output itself")
+    return strategy
 
 
-# --- added rule 5: the braking distribution ----------------------------------------------------
-@numba.njit(cache=False)
-def friction_force(f_dem, v, p_absorb, eta, margin, v_eps, f_max):
-    """Friction-brake force reference [N] (<= 0): the braking force the storages cannot take.
+def with_force_split(strategy: TruckStrategy, ratios: dict[str, float] | None) -> TruckStrategy:
+    """``strategy`` also supplying the wheel coupling's force ``ratios`` (unchanged when None).
 
-    The storages can take :math:`P_{abs}` at the bus within their charge limits (the fuel
-    cell's own power goes to zero first, as in the split's saturation); braking at
-    the wheels gives the bus :math:`\\eta |F| v`, so the regenerative path takes at most
-    :math:`F_{regen} = m_r P_{abs} / (\\eta \\max(v, v_\\epsilon))` and the brakes the rest,
-    up to their largest force (beyond it the regenerative path takes the remainder, and the
-    strategy reports it as braking beyond the limits):
-
-    .. math:: F_{fb} = \\max(\\min(F_{dem} + F_{regen}, 0), -F_{fb,max})
+    One `inversion.derive_control` call takes one strategy block: the energy-management
+    rules and the constant force split of the two drive lines are its outputs (the part
+    ``force_split`` of `TruckStrategy`).
     """
-    f_regen = margin * max(p_absorb, 0.0) / (eta * max(abs(v), v_eps))
-    return max(min(f_dem + f_regen, 0.0), -f_max)
+    if ratios is None or "k_tr" in strategy.supplies:
+        return strategy
+    return _truck_strategy(strategy, "with_force_split").with_params(force_split=True, **ratios)
 
 
-@numba.njit(cache=False)
-def _absorb_three(p, usoc, bsoc):
-    p_cap_max = p.i_cap_max * p.u_cap_max * max(usoc, 0.0)
-    cap_lo = envelope(usoc, p.usoc_min, p.usoc_max, p.soc_band, p_cap_max, p_cap_max)[1]
-    bat_lo = 0.0
-    if p.has_battery > 0.5:
-        bat_lo = envelope(bsoc, p.bsoc_min, p.bsoc_max, p.soc_band, p.p_bat_dis, p.p_bat_ch)[1]
-    # the fuel cell's own power goes to zero first (the saturation of the split): the storages
-    # take all the braking power at the bus
-    return -cap_lo - bat_lo
-
-
-@numba.njit(cache=False)
-def _absorb_two(p, bsoc):
-    return -envelope(bsoc, p.bsoc_min, p.bsoc_max, p.soc_band, p.p_bat_dis, p.p_bat_ch)[1]
-
-
-def _braked_class(base):
-    """``base`` supplying the friction brakes' force reference (added rule 5)."""
-
-    three = "usoc" in base.inputs
-
-    class Braked(base):
-        __doc__ = (f"`{base.__name__}` that also supplies the friction brakes' force: the braking power the "
-                   "storages cannot take within their limits (added rule 5).")
-
-        class Params(base.Params):
-            eta_regen: float = Field(gt=0, le=1, description="drive efficiency between wheel and bus in braking [-]")
-            regen_margin: float = Field(0.9, gt=0, le=1, description="share of the storages' charge limits the "
-                                        "regenerative path plans with [-]")
-            v_regen_eps: float = Field(1.0, gt=0, description="speed below which the regenerative force limit is "
-                                       "read at v_regen_eps [m/s]")
-            f_fb_max: float = Field(gt=0, description="largest friction-brake force [N]")
-
-        inputs = {**base.inputs, "F_dem": Var("N", "force reference of the wheels and brakes together", 0.0),
-                  "v_meas": Var("m/s", "measured vehicle speed", 0.0)}
-        internals = {**base.internals, "p_absorb": Var("W", "braking power at the bus the storages can take within "
-                                                        "their limits"),
-                     "F_fb": Var("N", "friction-brake force reference (<= 0)")}
-        states = {**base.states, "e_friction": Var("J", "energy the friction brakes took", 0.0)}
-        measures = {**base.measures, "F_dem": "ref:brakes.F", "v_meas": "chassis.v"}
-        supplies = {**base.supplies, "F_fb": "reference:fb.F"}
-
-        if three:
-            @staticmethod
-            def p_absorb(p, usoc, bsoc):
-                return _absorb_three(p, usoc, bsoc)
-        else:
-            @staticmethod
-            def p_absorb(p, bsoc):
-                return _absorb_two(p, bsoc)
-
-        @staticmethod
-        def F_fb(p, F_dem, v_meas, p_absorb):
-            return friction_force(F_dem, v_meas, p_absorb, p.eta_regen, p.regen_margin, p.v_regen_eps, p.f_fb_max)
-
-        @staticmethod
-        def d_e_friction(p, F_fb, v_meas):
-            return -F_fb * v_meas
-
-    Braked.__name__ = Braked.__qualname__ = f"Braked{base.__name__}"
-    return Braked
-
-
-_BRAKED: dict = {}
-
-
-def with_brakes(strategy, spec: TruckSpec):
-    """``strategy`` also supplying the friction brakes' force reference (added rule 5).
+def with_brakes(strategy: TruckStrategy, spec: TruckSpec) -> TruckStrategy:
+    """``strategy`` also supplying the friction brakes' force reference (added rule 5, the part ``braked``).
 
     For a plant with friction brakes (``TruckSpec.keep_limits``): the braking force the
     storages and the fuel cell's margin cannot take within their limits goes to the brakes.
     """
     if "F_fb" in strategy.supplies:
         return strategy
-    cls = _BRAKED.get(type(strategy))
-    if cls is None:
-        cls = _BRAKED[type(strategy)] = _braked_class(type(strategy))
-    return cls(strategy.name, **strategy.params.model_dump(), eta_regen=spec.drive_efficiency,
-               regen_margin=spec.regen_margin, f_fb_max=spec.brake_force_max)
+    return _truck_strategy(strategy, "with_brakes").with_params(
+        braked=True, eta_regen=spec.drive_efficiency, regen_margin=spec.regen_margin, f_fb_max=spec.brake_force_max)
 
 
-ThreeSourceSplitStrategy = _split_class(ThreeSourceStrategy)
-TwoSourceSplitStrategy = _split_class(TwoSourceStrategy)
-_SPLIT = {ThreeSourceStrategy: ThreeSourceSplitStrategy, TwoSourceStrategy: TwoSourceSplitStrategy}
-
-
-def with_force_split(strategy, ratios: dict[str, float] | None):
-    """``strategy`` also supplying the wheel coupling's force ``ratios`` (unchanged when None).
-
-    One `inversion.derive_control` call takes one strategy block: the energy-management
-    rules and the constant force split of the two drive lines are its outputs.
-    """
-    if ratios is None or "k_tr" in strategy.supplies:
-        return strategy
-    cls = _SPLIT.get(type(strategy))
-    if cls is None:
-        cls = _SPLIT[type(strategy)] = _split_class(type(strategy))
-    return cls(strategy.name, **strategy.params.model_dump(), **ratios)
-
-
-# every strategy class a truck's control can hold exists at import, so that the registry of
-# model files finds them all (a class made later, on first use, would not be registered)
-for _base in (ThreeSourceStrategy, TwoSourceStrategy, GovernedThreeSourceStrategy, GovernedTwoSourceStrategy):
-    if _base not in _SPLIT:
-        _SPLIT[_base] = _split_class(_base)
-    for _cls in (_base, _SPLIT[_base]):
-        _BRAKED[_cls] = _braked_class(_cls)
-
-__all__ = ["ThreeSourceStrategy", "TwoSourceStrategy", "GovernedThreeSourceStrategy", "GovernedTwoSourceStrategy",
-           "envelope", "govern", "ThreeSourceSplitStrategy", "TwoSourceSplitStrategy",
-           "butterworth", "split_three", "split_two", "offline_fc_power", "design_averages", "fc_bus_power_max",
-           "make_strategy", "with_force_split", "with_brakes", "friction_force", "SAMPLE_TIME"]
+__all__ = ["TruckStrategy", "THREE", "TWO", "envelope", "govern", "butterworth", "split_three", "split_two",
+           "offline_fc_power", "design_averages", "fc_bus_power_max", "make_strategy", "with_force_split",
+           "with_brakes", "friction_force", "SAMPLE_TIME"]

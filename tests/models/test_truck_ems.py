@@ -10,8 +10,8 @@ from scipy import signal
 from emr.errors import ParameterError
 from models.truck import metrics as tm
 from models.truck.plant import TruckSpec
-from models.truck.strategy import (ThreeSourceStrategy, TwoSourceStrategy, butterworth, design_averages, offline_fc_power,
-                              split_three, split_two)
+from models.truck.strategy import (TruckStrategy, butterworth, design_averages, offline_fc_power, split_three,
+                                   split_two)
 
 LIMITS = dict(p_avg=57e3, p_fc_max=92e3, p_bat_dis=170e3, p_bat_ch=90e3)
 
@@ -19,7 +19,7 @@ LIMITS = dict(p_avg=57e3, p_fc_max=92e3, p_bat_dis=170e3, p_bat_ch=90e3)
 def three(**kw):
     args = dict(LIMITS, p_avg_hyb=50e3, i_cap_max=1500.0, u_cap_max=205.2)
     args.update(kw)
-    return ThreeSourceStrategy("ems", **args, **ThreeSourceStrategy.filter_params(0.01))
+    return TruckStrategy("ems", **args, **TruckStrategy.filter_params(0.01))
 
 
 def rules(p_req, p_fc, usoc, bsoc=0.6, fc_on=1.0, avg=50e3, has_bat=1.0):
@@ -52,22 +52,24 @@ def test_block_filter_states_reproduce_lfilter():
     z1 = z2 = 0.0
     y = []
     for xn in x:
-        y.append(ThreeSourceStrategy.next_p_lp(p, xn, z1))
-        z1, z2 = ThreeSourceStrategy.next_z1(p, xn, z1, z2), ThreeSourceStrategy.next_z2(p, xn, z1)
+        y.append(s.relations["next_p_lp"](p, xn, z1))
+        z1, z2 = s.relations["next_z1"](p, xn, z1, z2), s.relations["next_z2"](p, xn, z1)
     b, a = butterworth(0.01)
     np.testing.assert_allclose(y, signal.lfilter(b, a, x), rtol=1e-10, atol=1e-6)
 
 
 def test_fuel_cell_starts_above_the_average_demand_and_stays_on():
-    p = three().params.as_tuple()
-    assert ThreeSourceStrategy.next_fc_on(p, 0.0, 56e3) == 0.0
-    assert ThreeSourceStrategy.next_fc_on(p, 0.0, 58e3) == 1.0
-    assert ThreeSourceStrategy.next_fc_on(p, 1.0, -100e3) == 1.0
+    s = three()
+    p = s.params.as_tuple()
+    next_fc_on, p_fc_rule = s.relations["next_fc_on"], s.relations["p_fc_rule"]
+    assert next_fc_on(p, 0.0, 56e3) == 0.0
+    assert next_fc_on(p, 0.0, 58e3) == 1.0
+    assert next_fc_on(p, 1.0, -100e3) == 1.0
     # once on, the filtered demand within [5 % of 130 kW, the stack's bus maximum]
-    assert ThreeSourceStrategy.p_fc_rule(p, 1.0, 40e3) == 40e3
-    assert ThreeSourceStrategy.p_fc_rule(p, 1.0, -10e3) == 6.5e3
-    assert ThreeSourceStrategy.p_fc_rule(p, 1.0, 200e3) == 92e3
-    assert ThreeSourceStrategy.p_fc_rule(p, 0.0, 40e3) == 0.0
+    assert p_fc_rule(p, 1.0, 40e3) == 40e3
+    assert p_fc_rule(p, 1.0, -10e3) == 6.5e3
+    assert p_fc_rule(p, 1.0, 200e3) == 92e3
+    assert p_fc_rule(p, 0.0, 40e3) == 0.0
 
 
 # --- the rules of section 4.1 ----------------------------------------------------------------------
@@ -122,7 +124,7 @@ def test_contradictory_soc_limits_are_refused():
     with pytest.raises(ValueError, match="BSOCmin = 0.9"):
         TruckSpec(bsoc_min=0.9)
     with pytest.raises(ParameterError, match="battery SOC limits"):
-        TwoSourceStrategy("ems", **LIMITS, bsoc_min=0.5, bsoc_max=0.5, **TwoSourceStrategy.filter_params(0.01))
+        TruckStrategy("ems", sources=2, **LIMITS, bsoc_min=0.5, bsoc_max=0.5, **TruckStrategy.filter_params(0.01))
 
 
 def test_design_averages():

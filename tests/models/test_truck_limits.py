@@ -11,8 +11,7 @@ from models.study_io import Steps
 from models.truck import study
 from models.truck.control import COARSE_DT, controlled
 from models.truck.plant import Configuration, TruckSpec, cycle_demand, fc_stack
-from models.truck.strategy import (GovernedThreeSourceStrategy, ThreeSourceStrategy, TwoSourceStrategy, envelope,
-                                   govern, make_strategy)
+from models.truck.strategy import TruckStrategy, envelope, govern, make_strategy
 
 C_WTVC_CSV = Path(__file__).resolve().parents[2].parent / "shared" / "cycles" / "c_wtvc.csv"
 needs_cycle = pytest.mark.skipif(not C_WTVC_CSV.is_file(),
@@ -51,11 +50,13 @@ def test_the_paper_rules_stay_reachable():
     t, p = cycle_demand(c)
     profile = (c.time_s, c.speed_ms)
     old = make_strategy(Configuration(), TruckSpec(keep_limits=False), t, p, speed=profile)
-    assert type(old) is ThreeSourceStrategy and old.params.soc_band == 0.0
+    plain = {"sources": 3, "has_battery": True, "governed": False, "force_split": False, "braked": False}
+    assert type(old) is TruckStrategy and old.parts == plain and old.params.soc_band == 0.0
     new = make_strategy(Configuration(), TruckSpec(), t, p, speed=profile)
-    assert type(new) is GovernedThreeSourceStrategy and new.params.soc_band == 0.02
+    assert new.parts == {**plain, "governed": True} and new.params.soc_band == 0.02
     assert new.supplies["v_ref"] == "reference:chassis.v"
-    assert type(make_strategy(Configuration(ultracap=False), TruckSpec(keep_limits=False), t, p)) is TwoSourceStrategy
+    two = make_strategy(Configuration(ultracap=False), TruckSpec(keep_limits=False), t, p)
+    assert type(two) is TruckStrategy and two.parts == {**plain, "sources": 2}
 
 
 def test_the_scaled_stack_reaches_table_5s_peak():
