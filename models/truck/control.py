@@ -51,11 +51,12 @@ def control_options(plant: Graph, cycle=None, *, strategy=None) -> dict:
         the configuration and the trailer mass).
     cycle : DrivingCycle, optional
         Reference of ``chassis.v``; None: given at run time (input ``ref.chassis.v``).
-    strategy : Strategy, optional
+    strategy : TruckStrategy, optional
         Energy management; by default `models.truck.strategy.make_strategy`, its averages
         designed from the demand of ``cycle`` (of WLTC class 3b, a stand-in, when the
-        reference is given at run time).  The wheel coupling's force split is added
-        (`models.truck.strategy.with_force_split`).
+        reference is given at run time).  The wheel coupling's force split and, with
+        friction brakes, the brakes' force are added as parts of the block
+        (`models.truck.strategy.with_force_split`, `models.truck.strategy.with_brakes`).
     """
     spec, cfg = plant.meta["spec"], plant.meta["config"]
     profile = None if cycle is None else (np.asarray(cycle.time_s, float), np.asarray(cycle.speed_ms, float))
@@ -130,7 +131,7 @@ def controlled(cfg: Configuration, spec: TruckSpec, cycle, strategy=None, *, t=N
         Parts and numbers of the truck (`models.truck.plant.build_plant`).
     cycle : DrivingCycle
         The speed reference.
-    strategy : Strategy, optional
+    strategy : TruckStrategy, optional
         Energy management; by default designed from the demand ``(t, p_req)`` when given,
         else from the demand of ``cycle`` for this configuration (`control_options`).
 
