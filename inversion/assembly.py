@@ -1,161 +1,159 @@
-"""Assembly of derived blocks from source fragments, and the start of their sample-and-holds.
+"""The control being assembled while the rules walk the tuning paths.
 
-`BlockSpec` collects what one derived block is made of while `inversion.derive` walks
-the tuning paths — inputs and the graph variables they read, held measurements,
-states, gains, relation bodies — and `BlockSpec.build` turns it into an
-`emr.ControlBlock` (through `inversion.blocks.make_block`).  `settle_holds` starts
-every hold at the value its variable takes at t = 0.
+An `Assembly` is the one mutable object of a derivation: each inversion rule
+(`inversion.rules`) reads the resolved inputs (a frozen `inversion.resolve.Derivation`)
+and adds its block here — the `inversion.control.Block` describing it, the
+`emr.ControlBlock` element, the feeds of its inputs, and the references it computes,
+offered to the variables upstream.  The attributes are declared, and the rules change
+them only through the methods below or by adding to the mappings.
+
+Example
+-------
+>>> from emr.examples import ev_demo
+>>> asm = Assembly.for_graph(ev_demo())
+>>> asm.unique("ref"), asm.unique("ref"), asm.unique("chop")
+('ref', 'ref_2', 'chop_2')
+>>> asm.offer("chassis.v", "ref.v")
+>>> asm.merge("chassis.v")
+'ref.v'
 """
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
-import numpy as np
+from emr import Graph
 
-from emr import Var
-from emr.errors import EMRError
-from emr.inputs import to_table
-
-from .blocks import define, define_all, make_block
-
-_HOLDS: dict = {}
+from .control import CONTROLLER, Block
+from .errors import InversionError
 
 
-class BlockSpec:
-    """What one block is being made of: declarations, feeds and relation sources.
+@dataclass
+class Assembly:
+    """Blocks, feeds and references of the control being derived.
 
-    Parameters
+    Attributes
     ----------
-    name : str
-        Element name of the block.
+    names : set of str
+        Element names taken (the plant's and the blocks' so far).
+    blocks : list of Block
+        Derived blocks, in the order built (outer loops first).
+    elements : list of emr.ControlBlock
+        Elements to add to the closed graph (the reference block, then every block).
+    feeds : dict of str to str
+        ``{block input: variable or block output}`` to feed in the closed graph.
+    candidates : dict of str to list of (str, str or None)
+        Canonical variable → the references offered for it: (qualified block output,
+        the variable downstream whose inversion computed it; None for an objective).
+    references : dict of str to str
+        Canonical variable → the qualified output giving its reference (one candidate,
+        or the output of the weighting of several).
+    loop_time : dict of str to (float, str)
+        Canonical variable → (settling time [s], block) of the fastest loop its
+        reference is computed inside.
+    run_inputs : dict
+        Run-time inputs (``{"ref.v": (times, values)}``) of the closed loop.
+    estimators : dict of str to str or None
+        Tuning input → qualified output of its estimator (None: it has none).
+    used_supplies : set of tuple
+        Strategy supplies (keys of `Derivation.supplies`) some block reads.
+    objective_sources : dict of str to str
+        Canonical objective → the reference input or strategy output giving its reference.
+    objective_rates : dict of str to str
+        Canonical objective → the input giving the rate of its reference.
+    rate_how : dict of str to str
+        Canonical objective → how the rate of its reference is derived (when known here).
+    carried : frozenset of str
+        Path variables whose inverting block computes the range reachable from below
+        (`inversion.rules.ranges`).
+    ranges : dict of str to (str, str)
+        Canonical variable → the two qualified outputs giving the ends of its range.
+    range_feeds : list of (str, str, int)
+        (block input, variable, end): range inputs to feed once every block is built.
     """
 
-    def __init__(self, name):
-        self.name = name
-        self.inputs: dict[str, Var] = {}
-        self.internals: dict[str, Var] = {}
-        self.states: dict[str, Var] = {}
-        self.discrete: dict[str, Var] = {}
-        self.params: dict[str, tuple[float, str]] = {}
-        self.feeds: dict[str, str] = {}
-        self.env: dict = {}
-        self.rels: list[tuple[str, list[str] | None, str]] = []
-        self.measured: list[str] = []
-        self.held: list[str] = []
-        self.dropped: list[str] = []
-        self.shared: dict = {}
-        self.estimated: list[str] = []
+    names: set[str] = field(default_factory=set)
+    blocks: list[Block] = field(default_factory=list)
+    elements: list[Any] = field(default_factory=list)
+    feeds: dict[str, str] = field(default_factory=dict)
+    candidates: dict[str, list[tuple[str, str | None]]] = field(default_factory=dict)
+    references: dict[str, str] = field(default_factory=dict)
+    loop_time: dict[str, tuple[float, str]] = field(default_factory=dict)
+    run_inputs: dict[str, Any] = field(default_factory=dict)
+    estimators: dict[str, str | None] = field(default_factory=dict)
+    used_supplies: set[tuple] = field(default_factory=set)
+    objective_sources: dict[str, str] = field(default_factory=dict)
+    objective_rates: dict[str, str] = field(default_factory=dict)
+    rate_how: dict[str, str] = field(default_factory=dict)
+    carried: frozenset[str] = frozenset()
+    ranges: dict[str, tuple[str, str]] = field(default_factory=dict)
+    range_feeds: list[tuple[str, str, int]] = field(default_factory=list)
 
-    def arg_list(self) -> list[str]:
-        # every relation of a block reads the same variables: inputs, held values, states
-        out = [k for k in self.inputs if not k.startswith("raw_")]
-        out += [k for k in self.discrete if k != "prev"]
-        out += list(self.states)
-        if "prev" in self.discrete:
-            out.append("prev")
-        return out
+    @classmethod
+    def for_graph(cls, graph: Graph) -> Assembly:
+        """An empty assembly for ``graph`` (its element names taken)."""
+        return cls(names=set(graph.elements))
 
-    def add(self, rel, args, body):
-        self.rels.append((rel, args, body))
+    def unique(self, base: str) -> str:
+        """``base``, or ``base_2``, ``base_3``…, the first name not taken; it is taken."""
+        name = base
+        k = 2
+        while name in self.names:
+            name = f"{base}_{k}"
+            k += 1
+        self.names.add(name)
+        return name
 
-    def add_shared(self, rel, arg):
-        """An identity update ``next_<z>(p, <arg>)``, one function per argument name for all blocks."""
-        key = (rel, arg)
-        if key not in _HOLDS:
-            _HOLDS[key] = define(f"def {rel}(p, {arg}):\n    return {arg}\n", rel, {})
-        self.shared[rel] = _HOLDS[key]
+    def add(self, block: Block, feeds: dict[str, str]) -> None:
+        """Add ``block`` and its element; ``feeds`` are ``{input local: source}`` of the element."""
+        self.blocks.append(block)
+        self.elements.append(block.element)
+        self.feeds.update({f"{block.name}.{k}": v for k, v in feeds.items()})
 
-    def build(self, kind, inverts, doc):
-        args = ", ".join(["p"] + self.arg_list())
-        src = []
-        for rel, rargs, body in self.rels:
-            sig = args if rargs is None else ", ".join(["p"] + rargs)
-            src.append(f"def {rel}({sig}):\n    " + body.replace("{args}", args))
-        source = "\n\n".join(src) + "\n"
-        relations = define_all(source, [r for r, *_ in self.rels], self.env, self.name)
-        relations.update(self.shared)
-        blk = make_block(self.name, kind, inverts=inverts, inputs=self.inputs, internals=self.internals,
-                         relations=relations, states=self.states, discrete=self.discrete, params=self.params,
-                         doc=doc + "\n\nGenerated relations::\n\n" + _indent(source))
-        blk.source = source
-        return blk
+    def register(self, block: Block, spec, outputs: dict[str, str], downstream: str) -> None:
+        """Add ``block`` built from ``spec`` and offer its ``outputs`` upstream.
 
+        Parameters
+        ----------
+        block : Block
+            The block (``block.estimated`` is set from ``spec``).
+        spec : BlockSpec
+            What it was made of (its feeds and the tuning inputs it reads the estimate of).
+        outputs : dict of str to str
+            Canonical variable → qualified output giving its reference.
+        downstream : str
+            The variable whose reference the block inverted.  The loop it lies inside
+            encloses the outputs, except for a controller (which starts a loop of its own).
+        """
+        block.estimated = list(spec.estimated)
+        self.add(block, spec.feeds)
+        for q, src in outputs.items():
+            self.offer(q, src, downstream)
+            if block.kind != CONTROLLER:
+                self.enclose(q, self.loop_time.get(downstream))
 
-def _indent(s):
-    return "\n".join("    " + ln for ln in s.splitlines())
+    def offer(self, q: str, source: str, downstream: str | None = None) -> None:
+        """Offer ``source`` as a reference of ``q`` (computed for ``downstream``)."""
+        self.candidates.setdefault(q, []).append((source, downstream))
 
+    def merge(self, q: str, weighting: Callable[[str, list], str] | None = None) -> str:
+        """Set and return the reference of ``q``: its one candidate, or ``weighting(q, candidates)``."""
+        cands = self.candidates.get(q, [])
+        if not cands:
+            raise InversionError(f"no reference reaches '{q}'")
+        if len(cands) > 1 and weighting is None:
+            raise InversionError(f"'{q}' receives {len(cands)} references and nothing weights them")
+        self.references[q] = cands[0][0] if len(cands) == 1 else weighting(q, cands)
+        return self.references[q]
 
-def settle_holds(closed, obj_source, start, initial):
-    """Start every sample-and-hold at the value its variable has at t = 0 (a fixed point).
-
-    Without it a held value starts at 0 and the first sample divides by it.  The
-    closed loop is evaluated at t = 0 (`emr.Simulation.evaluate`, plain Python), the held
-    values are set to what it computes, and again until they stop changing.  Returns
-    every variable of the closed loop at t = 0 (a reference given only at run time taken
-    at its objective's initial value, the loop at rest).
-    """
-    held = [(el, z) for el in closed.elements.values() for z in el.discrete
-            if el.kind.startswith("inversion-")]
-    # the sample times do not matter for one evaluation: a step that divides them all
-    sim = closed.compile(dt=_common_step(closed), method="euler", engine="python", audit=False)
-    vg = sim.vg
-    inputs = {}
-    for q in sim.inputs:
-        info = vg.vars[q]
-        given = closed.meta.get("inputs", {}).get(q)
-        if given is not None and not callable(given):
-            try:
-                t, v = to_table(q, given, 0.0, 1.0, None)
-                inputs[q] = float(np.interp(0.0, t, v))
-                continue
-            except EMRError:
-                pass
-        if info.local not in closed.elements[info.element].input_defaults():
-            # a reference given only at run time: assume the loop starts at rest on its objective
-            obj = next((o for o, s in obj_source.items() if vg.alias.get(s) == q), None)
-            inputs[q] = initial(closed, obj) if obj else 0.0
-    hold_src, values = {}, {}
-    for el, z in held:
-        arg = el.relation_args(f"next_{z}")[0]
-        src_q = vg.alias.get(f"{el.name}.{arg}", f"{el.name}.{arg}")
-        hold_src[f"{el.name}.{z}"] = src_q
-        plant_q = next((t for t in start if vg.alias.get(t) == src_q or t == src_q), None)
-        if plant_q is not None:
-            values[f"{el.name}.{z}"] = start[plant_q]
-    now = None
-    with np.errstate(all="ignore"):
-        if not held:
-            return sim.evaluate(0.0, inputs)
-        for _ in range(50):
-            now = sim.evaluate(0.0, inputs, initial=values)
-            change = 0.0
-            for zq, src_q in hold_src.items():
-                new = now[src_q]
-                if not math.isfinite(new):
-                    continue
-                change = max(change, abs(new - now[zq]) / (1.0 + abs(new)))
-                values[zq] = new
-            if change < 1e-12:
-                break
-    for el, z in held:
-        val = float(values.get(f"{el.name}.{z}", now[f"{el.name}.{z}"]))
-        if math.isfinite(val):
-            old = el.discrete[z]
-            el.discrete[z] = Var(old.unit, old.description, val, old.required)
-    return now
+    def enclose(self, q: str, loop: tuple[float, str] | None) -> None:
+        """Record that the reference of ``q`` is computed inside ``loop`` = (settling time, block)."""
+        if loop is None:
+            return
+        old = self.loop_time.get(q)
+        if old is None or loop[0] < old[0]:
+            self.loop_time[q] = loop
 
 
-def _common_step(graph) -> float:
-    # the largest step of at most 1 s that every positive sample time is a whole multiple of
-    from fractions import Fraction
-    from math import gcd
-    times = [Fraction(float(getattr(el, "sample_time", 0.0))).limit_denominator(10**9)
-             for el in graph.elements.values() if el.discrete and getattr(el, "sample_time", 0.0) > 0]
-    step = Fraction(1)
-    for ts in times:
-        num = gcd(step.numerator * ts.denominator, ts.numerator * step.denominator)
-        step = Fraction(num, step.denominator * ts.denominator)
-    return float(step)
-
-
-__all__ = ["BlockSpec", "settle_holds"]
+__all__ = ["Assembly"]

@@ -81,11 +81,6 @@ def define(source: str, name: str, env: dict) -> Callable:
     return define_all(source, [name], env, name)[name]
 
 
-def jit(fn: Callable) -> Callable:
-    """The numba dispatcher of a relation, shared with the core's cache."""
-    return jitted(fn)
-
-
 def make_block(name: str, kind: str, *, inverts: str | None, inputs: dict[str, Var],
                internals: dict[str, Var], relations: dict[str, Callable],
                states: dict[str, Var] | None = None, discrete: dict[str, Var] | None = None,
@@ -133,4 +128,4 @@ def _camel(name: str) -> str:
     return "".join(part.capitalize() or "_" for part in name.split("_")) or "Block"
 
 
-__all__ = ["define", "define_all", "helper_namespace", "jit", "make_block"]
+__all__ = ["define", "define_all", "helper_namespace", "make_block"]

@@ -17,7 +17,7 @@ import warnings
 
 from emr.errors import EMRError
 
-from . import controllers as _ctl
+from . import laws as _ctl
 from .derive import SEPARATION, derive_control
 from .errors import InversionError
 

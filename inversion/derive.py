@@ -5,7 +5,7 @@ relation met for its upstream variable on the path, the other arguments of the
 relation being measured disturbances (``shared/EMR.md``, "Inversion, worked on one
 branch of the car"):
 
-* accumulation → closed-loop controller (`inversion.controllers`), the relation
+* accumulation → closed-loop controller (`inversion.laws`), the relation
   solved for the path variable with the disturbances compensated;
 * conversion → direct inversion by the element's declared closed-form inverse
   ``inv__<output>__<arg>``, or numerically (an affine relation is solved exactly by
@@ -16,9 +16,9 @@ branch of the car"):
   or, where several references meet on one variable, weighting.
 
 The call is resolved first into one frozen value (`inversion.resolve`, giving an
-`inversion.derivation.Derivation`); this module then walks the paths outer loops first
+`inversion.resolve.Derivation`); this module then walks the paths outer loops first
 and applies to each relation the rule of `inversion.rules` that fits it, every rule
-adding its block to one `inversion.builder.Assembly`; the closed loop is made from the
+adding its block to one `inversion.assembly.Assembly`; the closed loop is made from the
 assembly, and the result is an `inversion.control.Control`.
 The blocks are ordinary `emr.ControlBlock` elements fed by `Graph.feed`; the closed
 graph compiles with the plant through the core's numba loop.
@@ -57,22 +57,17 @@ from typing import Any
 import networkx as nx
 
 from emr import Graph
-from emr.errors import EMRError
 
-from .assembly import settle_holds
-from .builder import Assembly
-from .control import CONTROLLER, DIRECT, DISTRIBUTION, Block, Control
-from .controllers import Controller
-from .derivation import DEFAULT_RESPONSE, INF, SEPARATION, Derivation
-from .errors import CriterionError, HeldTuningInputWarning, InversionError
+from .assembly import Assembly
+from .closing import close
+from .control import CONTROLLER, DIRECT, Block, Control
+from .errors import HeldTuningInputWarning, InversionError
+from .laws import Controller
 from .modelfile import mark
-from .resolve import canonical, resolve
-from .start import apply_ramps, ramp_plan
-from .timing import limited_times
+from .resolve import DEFAULT_RESPONSE, SEPARATION, Derivation, resolve
 from .rules import RULES, reference_block, rule_for, weighting
 from .rules.ranges import carried_set, feed_ranges
-from .rules.relations import initial_value
-from .strategy import describe_branches
+from .timing import limited_times
 from .warn import warn
 
 
@@ -282,97 +277,13 @@ def check_held_tuning_inputs(d: Derivation, asm: Assembly) -> None:
                  f"below 1 ({bound}); the default estimator of '{t}' has no such bound", HeldTuningInputWarning)
 
 
-def attached_strategy(d: Derivation, asm: Assembly):
-    """The strategy block of the closed loop, or None.
-
-    ``meta``'s strategy is a default: it is left out when no inversion reads it, and
-    the criteria it supplies for branches this derivation does not distribute are no
-    error.  A strategy given in the call must have every supply read.
-
-    Raises
-    ------
-    CriterionError
-        A strategy given in the call supplies what no inversion needs.
-    """
-    if d.strategy is None:
-        return None
-    if d.strategy_from_meta:
-        return d.strategy if asm.used_supplies else None
-    unused = [k for k in d.supplies if k not in asm.used_supplies]
-    if unused:
-        what = ", ".join(f"{k[0]}:{':'.join(k[1:])}" for k in unused)
-        # the branches the derivation distributes are the names that would have been read
-        dist = {f"{b.inverts}.{b.relation}": b.reference_of for b in asm.blocks if b.kind == DISTRIBUTION}
-        raise CriterionError(f"strategy '{d.strategy.name}' supplies {what}, which no inversion of graph "
-                             f"'{d.name}' needs (check the branch or objective names; branches distributed: "
-                             f"{describe_branches(d.variables, dist)}; objectives: {', '.join(d.objectives)})")
-    return d.strategy
-
-
-def close(d: Derivation, asm: Assembly) -> Control:
-    """The closed loop: the plant, the strategy, the assembled blocks and their feeds.
-
-    Raises
-    ------
-    InversionError
-        A strategy measuring a reference no path computes, a closed loop that is not causal.
-    """
-    g = d.graph
-    st = attached_strategy(d, asm)
-    closed = g.copy(f"{g.name}-closed")
-    feeds = dict(asm.feeds)
-    if st is not None:
-        closed.add(st)
-        for local, var in st.measures.items():
-            if var.startswith("ref:"):
-                q = canonical(g, d.variables, var[4:], f"strategy '{st.name}' measure '{local}'")
-                if q not in asm.references:
-                    raise InversionError(f"strategy '{st.name}' measures 'ref:{var[4:]}', but no tuning path "
-                                         f"computes a reference for '{q}'")
-                feeds[f"{st.name}.{local}"] = asm.references[q]
-            else:
-                feeds[f"{st.name}.{local}"] = canonical(g, d.variables, var, f"strategy '{st.name}' measure '{local}'")
-    for el in asm.elements:
-        closed.add(el)
-    for target, source in feeds.items():
-        closed.feed(target, source)
-    closed.meta = dict(g.meta)
-    for k in ("objectives", "tuning", "controllers", "strategy"):
-        closed.meta.pop(k, None)
-    run_inputs = dict(asm.run_inputs)
-    closed.meta["inputs"] = {k: v for k, v in dict(g.meta.get("inputs", {})).items()
-                             if d.variables.alias.get(k) not in d.tunings}
-    closed.meta["inputs"].update(run_inputs)
-    try:
-        closed.check()
-    except EMRError as exc:
-        raise InversionError(f"the closed loop of '{g.name}' is not causal:\n{exc}") from None
-    start = {}
-    for t in d.tunings:
-        lo, hi = d.limits.get(t, (-INF, INF))
-        # a ratio starts at 1 (a divisor of the inverses): the fixed point at 0 is singular
-        start[t] = min(max(1.0, lo), hi)
-    at_start = settle_holds(closed, asm.objective_sources, start, initial_value)
-    plan = ramp_plan(d, asm.blocks, at_start)
-    if plan:
-        apply_ramps(d, plan, asm.objective_sources, run_inputs, closed)
-        closed.meta["inputs"].update(run_inputs)
-        settle_holds(closed, asm.objective_sources, start, initial_value)
-    objectives = {d.objective_names[q]: src for q, src in asm.objective_sources.items()}
-    control = Control(g, closed, list(d.paths), asm.blocks, objectives, run_inputs, st, d.separation)
-    control.start_values = at_start or {}
-    return control
-
-
 __all__ = [
     "DEFAULT_RESPONSE",
     "SEPARATION",
     "control_from_json",
     "Block",
     "Control",
-    "attached_strategy",
     "build",
     "check_held_tuning_inputs",
-    "close",
     "derive_control",
 ]

@@ -10,9 +10,9 @@ Loop B is *loaded* by loop A when a disturbance of B's accumulation, an argument
 its derivative relation that is neither B's own path variable nor its state (the
 traction chopper's bus current in :math:`C\\,du/dt = i_{in} - i_{out}`), depends
 algebraically on a variable of A's tuning path (the traction chopper's ratio, the
-traction inductor's current).  A loaded loop settles `inversion.derivation.SEPARATION`
+traction inductor's current).  A loaded loop settles `inversion.resolve.SEPARATION`
 times faster than the fastest loop loading it, as an inner loop does in a cascade; an
-objective no loop loads settles in `inversion.derivation.DEFAULT_RESPONSE`.  A time
+objective no loop loads settles in `DEFAULT_RESPONSE`.  A time
 given in ``response_time`` is kept, with a `LoopSeparationWarning` when it breaks that
 order.
 
@@ -30,9 +30,11 @@ import math
 
 import networkx as nx
 
-from .derivation import DEFAULT_RESPONSE
 from .errors import LoopSeparationWarning
 from .warn import warn
+
+#: Settling time of an objective loop when neither the call nor the graph's meta gives one [s].
+DEFAULT_RESPONSE = 1.0
 
 
 def loads(vg, paths) -> dict[str, dict[str, str]]:

@@ -1,8 +1,8 @@
 """The inversion rules of EMR, one per kind of element met on a tuning path.
 
 Each rule is a function ``apply(d, asm, x, preds, el)`` of the resolved inputs ``d``
-(a frozen `inversion.derivation.Derivation`), the control being assembled ``asm``
-(an `inversion.builder.Assembly`), the path variable ``x`` whose reference is known
+(a frozen `inversion.resolve.Derivation`), the control being assembled ``asm``
+(an `inversion.assembly.Assembly`), the path variable ``x`` whose reference is known
 (``asm.references[x]``), the path variables ``preds`` entering the relation giving ``x``,
 and the element ``el`` owning it.  It adds its block to ``asm`` and offers a reference
 to every variable of ``preds`` (``shared/EMR.md``, "Inversion"):
@@ -31,7 +31,7 @@ gear_pair), *RULES)``, passed to `inversion.derive.build`.
 Example
 -------
 >>> from emr.examples import ev_demo
->>> from inversion.derivation import Derivation
+>>> from inversion.resolve import Derivation
 >>> g = ev_demo()
 >>> d = Derivation(g)
 >>> rule_for(d, "chassis.v", ["wheel.F"], g.elements["chassis"]).name
@@ -45,7 +45,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..errors import InversionError
-from .controller import FILTER_RATIO, controller, is_accumulation
+from .accumulation import FILTER_RATIO, controller, is_accumulation
 from .coupling import distribution, is_distribution, weighting
 from .direct import direct, is_single_path
 from .reading import estimate, sensor, wire

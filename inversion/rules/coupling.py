@@ -26,7 +26,7 @@ from __future__ import annotations
 from emr import Var
 from emr.elements import COUPLING_MONO, COUPLING_MULTI
 
-from ..assembly import BlockSpec
+from ..blockspec import BlockSpec
 from ..control import DISTRIBUTION, WEIGHTING, Block
 from ..errors import CriterionError, InversionError
 from ..strategy import RATIO, REFERENCE, WEIGHT, stray_note

@@ -16,9 +16,9 @@ from emr.elements import (
     COUPLING_MULTI,
     SOURCE,
 )
+from emr.jit import jitted
 
-from ..assembly import BlockSpec
-from ..blocks import jit
+from ..blockspec import BlockSpec
 from ..control import DIRECT, Block
 from ..errors import InversionError
 from .ranges import bounds, clip, declare_limited, finite_guard, limit_note, offer_range, take_range
@@ -102,14 +102,14 @@ def direct(d, asm, y, preds, el) -> None:
                 raise InversionError(f"element '{el.name}': inverse inv__{rel}__{la} reads '{n}', which is no "
                                      f"other argument of relation '{rel}'")
             call.append(exprs[n])
-        spec.env["_inv"] = jit(inv)
+        spec.env["_inv"] = jitted(inv)
         spec.env["PP"] = el.params.as_tuple()
         spec.add(raw, None, f"return _inv(PP, y_ref{''.join(', ' + c for c in call)})")
     else:
         method, solve = solver_source(el, rel, args, la, exprs, "y_ref", owner, spec, unit_a, out_local)
         spec.add(raw, None, "\n    ".join(solve + ["return a"]))
     spec.add(out_local, [raw] + (["rng0", "rng1"] if carried else []), f"return {clip(raw, carried, 'p.lo', 'p.hi')}")
-    spec.env.update({"_f": jit(fn), "PP": el.params.as_tuple()})
+    spec.env.update({"_f": jitted(fn), "PP": el.params.as_tuple()})
     # the range of y reached with a at the ends of its own: y = f(a_lo|hi, w)
     a0, a1 = bounds(carried, "p.lo", "p.hi")
     reads = [n for n in spec.arg_list() if n != "y_ref"]

@@ -18,7 +18,7 @@ a_j y_j`.
 
 The block above clips the reference it computes to that range, intersected with the
 limits given for the variable.  So a controller two blocks above a limited tuning input
-knows when the chain below cannot follow, and its anti-windup (`inversion.controllers`:
+knows when the chain below cannot follow, and its anti-windup (`inversion.laws`:
 back-calculation through the saturated output) acts on that: a speed loop whose chopper
 sits at ``m = 0`` stops integrating instead of winding up.
 

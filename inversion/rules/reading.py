@@ -14,7 +14,7 @@ block's source uses for it:
 Example
 -------
 >>> from emr.examples import ev_demo
->>> from inversion.derivation import Derivation
+>>> from inversion.resolve import Derivation
 >>> d = Derivation(ev_demo(), measured={"road.F": 250.0})
 >>> sensor(d, "chassis.v", compensation=True), sensor(d, "road.F", compensation=True)
 (('meas', None), ('nominal', 250.0))
@@ -22,11 +22,11 @@ Example
 from __future__ import annotations
 
 from emr import Var
+from emr.jit import jitted
 
-from ..assembly import BlockSpec
-from ..blocks import jit
+from ..blockspec import BlockSpec
 from ..control import ESTIMATOR, Block
-from ..derivation import INF
+from ..resolve import INF
 from ..errors import InversionError
 from .relations import inverse_args, is_number, rel_args
 from .solve import solver_source
@@ -162,7 +162,7 @@ def estimate(d, asm, t):
             exprs[local] = "t"
         else:
             exprs[local] = wire(d, asm, spec, f"w0_{local}", q, owner, compensation=False, required=True)
-    spec.env.update({"_f0": jit(xel.relations[rel]), "PP0": xel.params.as_tuple()})
+    spec.env.update({"_f0": jitted(xel.relations[rel]), "PP0": xel.params.as_tuple()})
     spec.params["lo"], spec.params["hi"] = (-INF, "unused lower bound"), (INF, "unused upper bound")
     _, lines = solver_source(xel, rel, args, la, exprs, "0.0", owner, spec, "-", "", fname="_f0", pname="PP0",
                              res="y0", warm=False, tag="0")
@@ -184,12 +184,12 @@ def estimate(d, asm, t):
         res = f"y{j}"
         inv = el.inverse(r, la)
         if inv is not None:
-            spec.env[f"_inv{j}"] = jit(inv)
+            spec.env[f"_inv{j}"] = jitted(inv)
             spec.env[f"PP{j}"] = el.params.as_tuple()
             call = "".join(", " + exprs[n] for n in inverse_args(inv)[1:])
             lines.append(f"{res} = _inv{j}(PP{j}, {cur}{call})")
         else:
-            spec.env.update({f"_f{j}": jit(el.relations[r]), f"PP{j}": el.params.as_tuple()})
+            spec.env.update({f"_f{j}": jitted(el.relations[r]), f"PP{j}": el.params.as_tuple()})
             _, solve = solver_source(el, r, args, la, exprs, cur, owner, spec, "-", "", fname=f"_f{j}",
                                      pname=f"PP{j}", res=res, warm=False, tag=str(j))
             lines += solve

@@ -10,7 +10,7 @@ Example
 -------
 >>> import warnings
 >>> from emr.examples import ev_demo
->>> from inversion.assembly import BlockSpec
+>>> from inversion.blockspec import BlockSpec
 >>> from inversion.rules.relations import rel_args
 >>> g = ev_demo(); wheel = g.elements["wheel"]
 >>> args = rel_args(wheel, "F", g.variables())

@@ -4,8 +4,8 @@ import math
 import pytest
 
 from inversion import IP, PI, PID, BacksteppingSMC, GainError, P, SlidingMode
-from inversion.controllers import CONTROLLERS
-from inversion.law import _P, _nominal_function
+from inversion.laws import CONTROLLERS
+from inversion.laws import _P, _nominal_function
 
 
 @pytest.mark.parametrize("law", CONTROLLERS)

@@ -16,8 +16,8 @@ from emr import Graph, Var
 from emr.library import (Chassis, Chopper, DCMachine, Differential, Inductor, PlanetaryGear, RoadLoad, ShaftInertia,
                          TorqueLoad, TorqueSource, VoltageSource, Wheel, WheelCoupling)
 from inversion import InversionError, derive_control
-from inversion.builder import Assembly
-from inversion.derivation import Derivation
+from inversion.assembly import Assembly
+from inversion.resolve import Derivation
 from inversion.rules import distribution, rule_for
 from inversion.rules.coupling import linear_coefficients
 from inversion.strategy import RuleBasedStrategy

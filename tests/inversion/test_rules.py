@@ -11,8 +11,8 @@ import pytest
 
 from emr.examples import ev_demo
 from inversion import PI, InversionError
-from inversion.builder import Assembly
-from inversion.derivation import Derivation
+from inversion.assembly import Assembly
+from inversion.resolve import Derivation
 from inversion.derive import build
 from inversion.examples import ev_two_source
 from inversion.paths import TuningPath

@@ -11,19 +11,20 @@ relation for ``a``, the disturbances ``w`` compensated:
 
 with an anti-windup on the limited output.  The settling time aimed at is the one
 asked for the element, else the loop around it divided by the separation, else
-`inversion.derivation.DEFAULT_RESPONSE`.  A law using the rate of its reference
+`inversion.timing.DEFAULT_RESPONSE`.  A law using the rate of its reference
 (sliding modes) reads the objective's rate input, or differentiates its reference
 through a first-order filter `FILTER_RATIO` times faster than the loop.
 """
 from __future__ import annotations
 
 from emr import Var
+from emr.jit import jitted
 
-from ..assembly import BlockSpec
-from ..blocks import jit
+from ..blockspec import BlockSpec
 from ..control import CONTROLLER, Block
-from ..controllers import PI
-from ..derivation import DEFAULT_RESPONSE, INF
+from ..laws import PI
+from ..resolve import INF
+from ..timing import DEFAULT_RESPONSE
 from ..errors import InversionError, LoopSeparationWarning
 from ..warn import warn
 from .ranges import bounds, clip, declare_limited, finite_guard, limit_note, offer_range, take_range
@@ -155,7 +156,7 @@ def controller(d, asm, x, preds, el) -> None:
     derivs = dict(ctl.deriv_source())
     if "rf" in states:
         derivs["rf"] = "rate"
-    spec.env.update({"_f": jit(fn), "PP": el.params.as_tuple()})
+    spec.env.update({"_f": jitted(fn), "PP": el.params.as_tuple()})
     # the state's range at equilibrium with a at the ends of its range: f(a_lo|hi, w, x) = 0,
     # one secant step on x through x = 0 and x = 1 (exact for an affine relation).  It reads
     # no measurement of x: a static loop (emr.quasistatic) feeds that from the reference

@@ -1,0 +1,81 @@
+"""The spec of one derived block: what it is made of, gathered while a rule builds it.
+
+`BlockSpec` collects what one derived block is made of while a rule of
+`inversion.rules` builds it — inputs and the graph variables they read, held
+measurements, states, gains, relation bodies — and `BlockSpec.build` turns it into an
+`emr.ControlBlock` (through `inversion.blocks.make_block`).
+"""
+from __future__ import annotations
+
+from emr import Var
+
+from .blocks import define, define_all, make_block
+
+_HOLDS: dict = {}
+
+
+class BlockSpec:
+    """What one block is being made of: declarations, feeds and relation sources.
+
+    Parameters
+    ----------
+    name : str
+        Element name of the block.
+    """
+
+    def __init__(self, name):
+        self.name = name
+        self.inputs: dict[str, Var] = {}
+        self.internals: dict[str, Var] = {}
+        self.states: dict[str, Var] = {}
+        self.discrete: dict[str, Var] = {}
+        self.params: dict[str, tuple[float, str]] = {}
+        self.feeds: dict[str, str] = {}
+        self.env: dict = {}
+        self.rels: list[tuple[str, list[str] | None, str]] = []
+        self.measured: list[str] = []
+        self.held: list[str] = []
+        self.dropped: list[str] = []
+        self.shared: dict = {}
+        self.estimated: list[str] = []
+
+    def arg_list(self) -> list[str]:
+        # every relation of a block reads the same variables: inputs, held values, states
+        out = [k for k in self.inputs if not k.startswith("raw_")]
+        out += [k for k in self.discrete if k != "prev"]
+        out += list(self.states)
+        if "prev" in self.discrete:
+            out.append("prev")
+        return out
+
+    def add(self, rel, args, body):
+        self.rels.append((rel, args, body))
+
+    def add_shared(self, rel, arg):
+        """An identity update ``next_<z>(p, <arg>)``, one function per argument name for all blocks."""
+        key = (rel, arg)
+        if key not in _HOLDS:
+            _HOLDS[key] = define(f"def {rel}(p, {arg}):\n    return {arg}\n", rel, {})
+        self.shared[rel] = _HOLDS[key]
+
+    def build(self, kind, inverts, doc):
+        args = ", ".join(["p"] + self.arg_list())
+        src = []
+        for rel, rargs, body in self.rels:
+            sig = args if rargs is None else ", ".join(["p"] + rargs)
+            src.append(f"def {rel}({sig}):\n    " + body.replace("{args}", args))
+        source = "\n\n".join(src) + "\n"
+        relations = define_all(source, [r for r, *_ in self.rels], self.env, self.name)
+        relations.update(self.shared)
+        blk = make_block(self.name, kind, inverts=inverts, inputs=self.inputs, internals=self.internals,
+                         relations=relations, states=self.states, discrete=self.discrete, params=self.params,
+                         doc=doc + "\n\nGenerated relations::\n\n" + _indent(source))
+        blk.source = source
+        return blk
+
+
+def _indent(s):
+    return "\n".join("    " + ln for ln in s.splitlines())
+
+
+__all__ = ["BlockSpec"]
