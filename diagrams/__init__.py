@@ -11,8 +11,9 @@ Each pictogram is a ``<g class="emr-KIND" data-element="NAME">`` and each power 
 >>> svg.count('class="emr-link"')
 7
 """
-from .errors import DiagramError, GraphvizNotFoundError, OutputPathError
+from .errors import DiagramError, GraphvizNotFoundError, OutputPathError, UnknownKindWarning
 from .render import render_svg, write_svg
-from .style import KINDS
+from .style import known_kinds
 
-__all__ = ["render_svg", "write_svg", "DiagramError", "GraphvizNotFoundError", "OutputPathError", "KINDS"]
+__all__ = ["render_svg", "write_svg", "DiagramError", "GraphvizNotFoundError", "OutputPathError", "UnknownKindWarning",
+           "known_kinds"]

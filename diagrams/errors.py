@@ -8,6 +8,10 @@ class DiagramError(EMRError):
     """A diagram cannot be drawn or written (bad argument, layout failure)."""
 
 
+class UnknownKindWarning(UserWarning):
+    """A control block's kind is registered by no layer (`emr.kinds`): it is drawn as a generic block."""
+
+
 class GraphvizNotFoundError(DiagramError, ToolNotFoundError):
     """Graphviz's ``dot`` program, the layout engine of the diagrams, is not installed."""
 

@@ -186,7 +186,7 @@ def _column_of_ports(width: int, height: int, ports: list[str]) -> str:
 
 
 def _inset(kind: str, width: int) -> int:
-    if kind in style.CONTROL_KINDS:
+    if kind not in style.MODEL_KINDS:
         return style.SKEW + 4
     if kind in ("conversion-multi", "coupling-multi", "source"):
         return int(width * 0.22)

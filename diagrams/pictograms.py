@@ -9,15 +9,27 @@ conversion-mono          orange square
 conversion-multi         orange circle
 coupling-mono            two overlapped orange squares
 coupling-multi           two overlapped orange circles
-inversion-direct         light-blue parallelogram
-inversion-controller     light-blue parallelogram crossed by an oblique bar
-inversion-distribution   two overlapped light-blue parallelograms
-inversion-weighting      two overlapped light-blue parallelograms (mirrored)
-estimator                purple parallelogram
-strategy                 dark-blue band (drawn by `diagrams.render`); a block
-                         that only passes on run-time references is a pale
-                         blue *reference* band, nearest the control blocks
 =======================  ==================================================
+
+A control block is drawn as its kind's layer registered it (`emr.kinds`: shape,
+colours, legend label), e.g. the kinds `inversion` declares (`inversion.kinds`):
+
+=======================  ==================================================
+shape                    pictogram
+=======================  ==================================================
+parallelogram            light-blue parallelogram (a direct inversion; the
+                         estimator purple)
+barred-parallelogram     light-blue parallelogram crossed by an oblique bar
+                         (a controller)
+pair                     two overlapped light-blue parallelograms (a distribution)
+mirrored-pair            the same, mirrored (a weighting)
+band                     dark-blue band (a strategy, drawn by `diagrams.render`);
+                         a block that only passes on run-time references is a
+                         pale blue *reference* band, nearest the control blocks
+=======================  ==================================================
+
+A kind no layer registered is drawn as the generic light-blue parallelogram, and
+`diagrams.scene.kind_of` warns (`diagrams.errors.UnknownKindWarning`).
 
 A diagram with control ends with a legend: one sample per control kind and band drawn.
 
@@ -53,8 +65,9 @@ def outlines(kind: str, b: Box) -> list[list[tuple[float, float]]]:
         (a, c) = _pair(b)
         return [_ellipse((a[0] + a[2]) / 2, (a[1] + a[3]) / 2, (a[2] - a[0]) / 2, (a[3] - a[1]) / 2),
                 _ellipse((c[0] + c[2]) / 2, (c[1] + c[3]) / 2, (c[2] - c[0]) / 2, (c[3] - c[1]) / 2)]
-    if kind in ("inversion-distribution", "inversion-weighting"):
-        back, front = _pair(b, mirrored=kind == "inversion-weighting", fx=0.86, fy=0.78)
+    shape = _shape(kind)
+    if shape in ("pair", "mirrored-pair"):
+        back, front = _pair(b, mirrored=shape == "mirrored-pair", fx=0.86, fy=0.78)
         return [_parallelogram(*back), _parallelogram(*front)]
     return [_parallelogram(x0, y0, x1, y1)]
 
@@ -111,15 +124,15 @@ def draw(p, b: Box) -> Node:
             g.add("ellipse", {"cx": (a0 + a1) / 2, "cy": (b0 + b1) / 2, "rx": (a1 - a0) / 2, "ry": (b1 - b0) / 2,
                               **paint})
         text_at = _front_centre(b)
-    elif kind in ("inversion-distribution", "inversion-weighting"):
-        pair = _pair(b, mirrored=kind == "inversion-weighting", fx=0.86, fy=0.78)
+    elif _shape(kind) in ("pair", "mirrored-pair"):
+        pair = _pair(b, mirrored=_shape(kind) == "mirrored-pair", fx=0.86, fy=0.78)
         for box in pair:
             g.add("polygon", {"points": points(_parallelogram(*box)), **paint})
         f = pair[1]
         text_at = ((f[0] + f[2]) / 2, (f[1] + f[3]) / 2)
-    else:  # inversion-direct, inversion-controller, estimator
+    else:  # a control kind drawn as a parallelogram, barred for a controller
         g.add("polygon", {"points": points(_parallelogram(x0, y0, x1, y1)), **paint})
-        if kind == "inversion-controller":
+        if _shape(kind) == "barred-parallelogram":
             g.add("line", {"x1": x0, "y1": y1, "x2": x1, "y2": y0, "stroke": stroke, "stroke-width": sw})
     room = (min(w, h) * 0.8 if kind in ("conversion-multi", "conversion-mono") else
             w * 0.62 if kind != "accumulation" else w * 0.8)
@@ -144,12 +157,13 @@ def swatch(kind: str, b: Box) -> Node:
     fill, stroke = _colours(kind)
     g = Node("g")
     paint = {"fill": fill, "stroke": stroke, "stroke-width": 1.0}
-    if kind in ("inversion-distribution", "inversion-weighting"):
-        for box in _pair(b, mirrored=kind == "inversion-weighting", fx=0.86, fy=0.78):
+    shape = _shape(kind)
+    if shape in ("pair", "mirrored-pair"):
+        for box in _pair(b, mirrored=shape == "mirrored-pair", fx=0.86, fy=0.78):
             g.add("polygon", {"points": points(_parallelogram(*box)), **paint})
     else:
         g.add("polygon", {"points": points(_parallelogram(b.x0, b.y0, b.x1, b.y1)), **paint})
-        if kind == "inversion-controller":
+        if shape == "barred-parallelogram":
             g.add("line", {"x1": b.x0, "y1": b.y1, "x2": b.x1, "y2": b.y0, "stroke": stroke, "stroke-width": 1.0})
     return g
 
@@ -242,9 +256,13 @@ def _colours(kind: str) -> tuple[str, str]:
         return style.SOURCE_FILL, style.SOURCE_STROKE
     if kind in style.MODEL_KINDS:
         return style.MODEL_FILL, style.MODEL_STROKE
-    if kind == "estimator":
-        return style.ESTIMATOR_FILL, style.ESTIMATOR_STROKE
-    return style.CONTROL_FILL, style.CONTROL_STROKE
+    drawn = style.control_style(kind)
+    return drawn.fill or style.CONTROL_FILL, drawn.stroke or style.CONTROL_STROKE
+
+
+def _shape(kind: str) -> str | None:
+    """The shape of a control kind (`emr.kinds.SHAPES`); None for a power-level kind."""
+    return None if kind in style.MODEL_KINDS else style.control_style(kind).shape
 
 
 def _pair(b: Box, mirrored: bool = False, fx: float = 0.78, fy: float = 0.85):

@@ -5,6 +5,8 @@ import os
 import textwrap
 from pathlib import Path
 
+from emr.kinds import control_kinds
+
 from . import pictograms as pg
 from . import style
 from .errors import OutputPathError
@@ -388,14 +390,16 @@ def _legend(scene: Scene, x0: float, y0: float, width: float) -> Node | None:
     """The legend of the control level: one sample and name per control kind and band drawn
     (None without control); rows wrap at ``width``; ``data-bottom`` is where it ends."""
     drawn = {p.kind for p in scene.pictograms.values() if p.level == "control"}
-    drawn |= {"reference" if n in scene.references else "strategy" for n in scene.strategies}
-    kinds = [k for k in style.LEGEND if k in drawn]
+    bands = {"reference" if n in scene.references else "strategy" for n in scene.strategies}
+    # the kinds in the order their layers registered them, then those no layer registered, then the bands
+    order = [k.name for k in control_kinds() if k.name in drawn]
+    kinds = order + sorted(drawn - set(order)) + [b for b in ("reference", "strategy") if b in bands]
     if not kinds:
         return None
     g = Node("g", {"class": "emr-legend"})
     x, y = x0, y0
     for kind in kinds:
-        text = style.LEGEND[kind]
+        text = style.REFERENCE_LABEL if kind == "reference" else style.control_style(kind).label
         w = 26.0 + 6.0 + pg.text_width(text, 9.0) + 16.0
         if x > x0 and x + w > x0 + width:
             x, y = x0, y + style.LEGEND_ROW

@@ -9,22 +9,24 @@ join:
 * ``reference`` — a control output read by another control block;
 * ``strategy-in`` / ``strategy-out`` — signals into or out of a strategy band.
 
-A block of kind ``strategy`` that computes nothing (no internals, states or discrete
+A block whose kind is drawn as a band (``strategy``) that computes nothing (no internals, states or discrete
 states: it passes on the references given at run time, as the reference block of a
 derived control does) is a *reference* band, drawn apart from the strategy bands
 (`is_reference`).
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 from emr.check import FEED, UNCONNECTED
-from emr.elements import CONTROL_KINDS, ControlBlock, Element
+from emr.elements import MODEL_KINDS, ControlBlock, Element
+from emr.kinds import GENERIC, control_kind
 from emr.graph import Graph, Link
 from emr.ports import IN, OUT
 
 from . import style
-from .errors import DiagramError
+from .errors import DiagramError, UnknownKindWarning
 
 MEASURE = "measure"
 TUNING = "tuning"
@@ -71,7 +73,7 @@ class Pictogram:
     @property
     def level(self) -> str:
         """``"model"`` or ``"control"``."""
-        return "control" if self.kind in style.CONTROL_KINDS else "model"
+        return "control" if isinstance(self.element, ControlBlock) else "model"
 
 
 @dataclass
@@ -161,20 +163,39 @@ def resolve_graph(graph, control=None) -> Graph:
 
 
 def kind_of(el: Element) -> str:
-    """The EMR kind of an element, checked against the pictograms this package draws."""
+    """The EMR kind of an element, checked against the pictograms this package draws.
+
+    A power-level element has one of the formalism's kinds; a control block any kind its
+    layer declares, drawn as that layer registered it (`emr.kinds`): a kind no layer
+    registered is drawn as the generic control block, with an `UnknownKindWarning`
+    naming it.
+    """
     kind = el.kind
-    if kind not in style.KINDS:
-        raise DiagramError(f"element '{el.name}' has kind {kind!r}, which has no EMR pictogram "
-                           f"(known: {', '.join(style.KINDS)})")
-    if isinstance(el, ControlBlock) != (kind in CONTROL_KINDS):
+    if not isinstance(el, ControlBlock):
+        if kind not in MODEL_KINDS:
+            raise DiagramError(f"element '{el.name}' has kind {kind!r}, which has no EMR pictogram "
+                               f"(known: {', '.join(MODEL_KINDS)}; a control kind belongs to a ControlBlock "
+                               "subclass)")
+        return kind
+    if kind in MODEL_KINDS:
         raise DiagramError(f"element '{el.name}' ({type(el).__name__}) has kind {kind!r}, which does not match "
-                           "its class (control kinds belong to ControlBlock subclasses)")
+                           "its class (a ControlBlock is drawn at the control level)")
+    if kind != GENERIC and control_kind(kind) is None:
+        warnings.warn(f"element '{el.name}' ({type(el).__name__}): control kind '{kind}' is registered by no "
+                      f"layer, drawn as a generic control block (declare it with "
+                      f"emr.kinds.register_control_kind('{kind}', label, shape=...))", UnknownKindWarning,
+                      stacklevel=3)
     return kind
+
+
+def is_band(el: Element) -> bool:
+    """Whether an element is drawn as a band (a strategy), not as a pictogram."""
+    return isinstance(el, ControlBlock) and style.control_style(el.kind).shape == "band"
 
 
 def is_reference(el: Element) -> bool:
     """Whether a strategy-kind block only passes on references (run-time inputs) and decides nothing."""
-    return el.kind == "strategy" and not (el.internals or el.states or el.discrete)
+    return is_band(el) and not (el.internals or el.states or el.discrete)
 
 
 def build_scene(graph: Graph) -> Scene:
@@ -189,7 +210,7 @@ def build_scene(graph: Graph) -> Scene:
     strategy_faulty: dict[str, bool] = {}
     for i, el in enumerate(graph.elements.values()):
         kind = kind_of(el)
-        if kind == "strategy":
+        if is_band(el):
             strategies.append(el.name)
             strategy_faulty[el.name] = el.name in bad_elements
             continue
@@ -222,15 +243,16 @@ def build_scene(graph: Graph) -> Scene:
         if target in bad_feeds or sel not in graph.elements:
             stubs.append(Stub(tel, tlocal, source, faulty=True))
             continue
-        tkind, skind = graph.elements[tel].kind, graph.elements[sel].kind
+        t_control = isinstance(graph.elements[tel], ControlBlock)
+        s_control = isinstance(graph.elements[sel], ControlBlock)
         strategy = None
         if sel in strategy_set:
             kind, strategy = STRATEGY_OUT, sel
         elif tel in strategy_set:
             kind, strategy = STRATEGY_IN, tel
-        elif tkind not in CONTROL_KINDS:
+        elif not t_control:
             kind = TUNING
-        elif skind in CONTROL_KINDS:
+        elif s_control:
             kind = REFERENCE
         else:
             kind = MEASURE
@@ -266,7 +288,8 @@ def build_scene(graph: Graph) -> Scene:
 
 def _size(kind: str, name: str) -> tuple[int, int]:
     """Box of a pictogram, grown so that its name stays legible inside it."""
-    w, h = style.SIZES[kind]
+    w, h = style.SIZES[kind] if kind in style.SIZES else (style.control_style(kind).size or style.CONTROL_SIZE)
+    w, h = int(w), int(h)
     need = style.NAME_WIDTH * len(name)
     if kind in ("conversion-mono", "conversion-multi"):
         s = int(min(max(w, need + 10), 60))

@@ -54,6 +54,7 @@ from collections.abc import Callable
 from typing import Any, ClassVar
 
 from .errors import DefinitionError
+from .kinds import GENERIC, check_kind_name
 from .forms import DEFAULT, Form, class_inverses, derive_forms, inverse_problems
 from .params import NoParams, Params, build_params
 from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
@@ -67,8 +68,9 @@ CONVERSION_MONO = "conversion-mono"
 CONVERSION_MULTI = "conversion-multi"
 COUPLING_MONO = "coupling-mono"
 COUPLING_MULTI = "coupling-multi"
-CONTROL_KINDS = ("inversion-direct", "inversion-controller", "inversion-distribution",
-                 "inversion-weighting", "strategy", "estimator")
+#: The kinds of the power level, fixed by the formalism; a control block's kind is declared
+#: by the layer defining it (`emr.kinds`).
+MODEL_KINDS = (SOURCE, ACCUMULATION, CONVERSION_MONO, CONVERSION_MULTI, COUPLING_MONO, COUPLING_MULTI)
 
 
 class Element:
@@ -113,7 +115,8 @@ class Element:
         if abstract or cls.dynamic_ports:
             return  # checked per instance, once its ports are known
         problems = _spec_problems(cls.__name__, cls.kind, cls.ports, cls.states, cls.inputs,
-                                  cls.internals, cls.discrete, _class_relations(cls), {})
+                                  cls.internals, cls.discrete, _class_relations(cls), {},
+                                  control=issubclass(cls, ControlBlock))
         problems += _stray_relations(cls)
         problems += inverse_problems(_class_relations(cls), class_inverses(cls))
         if problems:
@@ -140,7 +143,7 @@ class Element:
         if type(self).dynamic_ports:
             problems = _spec_problems(type(self).__name__, self.kind, self.ports, self.states,
                                       self.inputs, self.internals, self.discrete,
-                                      self.relations, self.groups)
+                                      self.relations, self.groups, control=isinstance(self, ControlBlock))
             problems += inverse_problems(self.relations, self._inverses)
             if problems:
                 raise DefinitionError(f"element '{name}' ({self.kind}): " + "; ".join(problems))
@@ -309,7 +312,7 @@ def _is_declared_output(cls, attr: str) -> bool:
     return attr in getattr(cls, "relation_names", ())
 
 
-def _spec_problems(cname, kind, ports, states, inputs, internals, discrete, relations, groups):
+def _spec_problems(cname, kind, ports, states, inputs, internals, discrete, relations, groups, control=False):
     problems: list[str] = []
     if not isinstance(ports, dict):
         return ["'ports' must be a dict {name: Port}"]
@@ -368,15 +371,24 @@ def _spec_problems(cname, kind, ports, states, inputs, internals, discrete, rela
             problems.append(f"derivative '{rel}' names no declared state '{rel[2:]}'")
         if rel.startswith("next_") and rel[5:] not in discrete:
             problems.append(f"update '{rel}' names no declared discrete state '{rel[5:]}'")
-    problems += _kind_problems(kind, ports, states, discrete, imposed)
+    problems += _kind_problems(kind, ports, states, discrete, imposed, control)
     return problems
 
 
-def _kind_problems(kind, ports, states, discrete, imposed) -> list[str]:
+def _kind_problems(kind, ports, states, discrete, imposed, control=False) -> list[str]:
     n = len(ports)
     domains = {p.domain for p in ports.values()}
     out = []
-    if kind == SOURCE:
+    if control:
+        # any kind its layer declares (emr.kinds), but none of the power level's
+        problem = check_kind_name(kind, "a control block")
+        if problem:
+            out.append(problem)
+        elif kind in MODEL_KINDS:
+            out.append(f"a control block's kind names no power-level kind, not {kind!r}")
+        if n:
+            out.append("a control block exchanges information, not power: it has no power port")
+    elif kind == SOURCE:
         if n != 1:
             out.append(f"a source has exactly one power port, not {n}")
         if discrete:
@@ -408,11 +420,8 @@ def _kind_problems(kind, ports, states, discrete, imposed) -> list[str]:
             out.append("a mono-physical coupling links one domain (use MultiCoupling)")
         if kind == COUPLING_MULTI and n >= 3 and len(domains) == 1:
             out.append("a multi-physical coupling links several domains (use MonoCoupling)")
-    elif kind in CONTROL_KINDS:
-        if n:
-            out.append("a control block exchanges information, not power: it has no power port")
     else:
-        out.append(f"unknown element kind {kind!r}")
+        out.append(f"unknown element kind {kind!r} (a power-level element is one of {', '.join(MODEL_KINDS)})")
     return out
 
 
@@ -462,14 +471,20 @@ class MultiCoupling(Element, abstract=True):
 class ControlBlock(Element, abstract=True):
     """An information block (control level): inputs, outputs, optional states.
 
-    Its ``kind`` is one of ``inversion-direct``, ``inversion-controller``,
-    ``inversion-distribution``, ``inversion-weighting``, ``strategy``, ``estimator``.
+    Its ``kind`` is declared by the layer that defines it (``"controller"``-like kinds
+    of `inversion`, a user's ``"observer"``): any lower-case name (`emr.kinds.KIND_PATTERN`),
+    drawn as `emr.kinds.register_control_kind` says (the generic control pictogram when
+    no layer registered it; ``"control"``, the default, is that generic block).
     ``outputs`` are declared in ``internals``; a ``sample_time`` [s] attribute makes its
     discrete states update at that period (0 means every step).
     """
 
-    kind = "inversion-direct"
+    kind = GENERIC
     sample_time: float = 0.0
+    #: Its discrete states are sample-and-holds of what it reads (``next_<z>`` returns an
+    #: input): a closed loop may start them at the value that input takes at t = 0
+    #: (`inversion.closing.settle_holds`) rather than at their declared default.
+    settled_holds: ClassVar[bool] = False
     #: Name of the model element this block inverts (drawn under it); set per instance.
     inverts: str | None = None
     #: A closed-loop controller of an accumulation declares its loop, for the time-scale

@@ -6,6 +6,7 @@
 >>> " → ".join(control.paths[0])
 'chop.m → chop.u_h → L.i → chop.i_O → mot.T → gear.T_out → wheel.F → chassis.v'
 """
+from . import kinds  # noqa: F401 - registers the control kinds inversion declares (emr.kinds)
 from .laws import IP, P, PI, PID, BacksteppingSMC, Controller, SlidingMode
 from .control import Block, Control
 from .derive import control_from_json, derive_control

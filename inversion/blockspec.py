@@ -58,7 +58,21 @@ class BlockSpec:
             _HOLDS[key] = define(f"def {rel}(p, {arg}):\n    return {arg}\n", rel, {})
         self.shared[rel] = _HOLDS[key]
 
-    def build(self, kind, inverts, doc):
+    def build(self, kind: str, inverts: str | None, doc: str, *, settled_holds: bool = True):
+        """The block: its relations defined from their source, its class made (`inversion.blocks.make_block`).
+
+        Parameters
+        ----------
+        kind : str
+            Its control kind (`inversion.kinds`, or a kind the caller's package declares).
+        inverts : str or None
+            The element it inverts (drawn under it).
+        doc : str
+            What it implements (the class docstring, before the generated source).
+        settled_holds : bool
+            Its one-step holds start, in the closed loop, at the value they hold at t = 0
+            (`emr.ControlBlock.settled_holds`).
+        """
         args = ", ".join(["p"] + self.arg_list())
         src = []
         for rel, rargs, body in self.rels:
@@ -69,7 +83,8 @@ class BlockSpec:
         relations.update(self.shared)
         blk = make_block(self.name, kind, inverts=inverts, inputs=self.inputs, internals=self.internals,
                          relations=relations, states=self.states, discrete=self.discrete, params=self.params,
-                         doc=doc + "\n\nGenerated relations::\n\n" + _indent(source))
+                         doc=doc + "\n\nGenerated relations::\n\n" + _indent(source),
+                         attrs={"settled_holds": settled_holds})
         blk.source = source
         return blk
 

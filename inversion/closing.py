@@ -15,7 +15,7 @@ from math import gcd
 
 import numpy as np
 
-from emr import Var
+from emr import ControlBlock, Var
 from emr.errors import EMRError
 from emr.inputs import to_table
 
@@ -120,7 +120,7 @@ def settle_holds(closed, obj_source, start, initial):
     at its objective's initial value, the loop at rest).
     """
     held = [(el, z) for el in closed.elements.values() for z in el.discrete
-            if el.kind.startswith("inversion-")]
+            if isinstance(el, ControlBlock) and el.settled_holds]
     # the sample times do not matter for one evaluation: a step that divides them all
     sim = closed.compile(dt=common_step(closed), method="euler", engine="python", audit=False)
     vg = sim.vg

@@ -33,6 +33,7 @@ from emr.errors import DefinitionError
 
 from .blocks import define, make_block
 from .errors import InversionError
+from .kinds import STRATEGY_KIND
 
 RATIO = "ratio"
 REFERENCE = "reference"
@@ -46,7 +47,7 @@ class Strategy(ControlBlock, abstract=True):
     Subclass `RuleBasedStrategy` (sampled rules) or use `FixedRatio`.
     """
 
-    kind = "strategy"
+    kind = STRATEGY_KIND
     measures: dict[str, str] = {}
     supplies: dict[str, str] = {}
 
@@ -215,7 +216,7 @@ class FixedRatio:
             params[out] = (float(k), f"ratio k_D of branch '{var}' [-]")
             rels[out] = define(f"def {out}(p):\n    return p.{out}\n", out, {})
             supplies[out] = f"{RATIO}:{var}"
-        return make_block(self.name, "strategy", inverts=None, inputs={}, internals=internals,
+        return make_block(self.name, STRATEGY_KIND, inverts=None, inputs={}, internals=internals,
                           relations=rels, params=params, base=Strategy,
                           attrs={"supplies": supplies, "measures": {}},
                           doc="Fixed-ratio distribution k_D (constant criteria).")

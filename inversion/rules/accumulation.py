@@ -26,6 +26,7 @@ from ..laws import PI
 from ..resolve import INF
 from ..timing import DEFAULT_RESPONSE
 from ..errors import InversionError, LoopSeparationWarning
+from ..kinds import CONTROLLER_KIND
 from ..warn import warn
 from .ranges import bounds, clip, declare_limited, finite_guard, limit_note, offer_range, take_range
 from .reading import sensor, wire
@@ -176,7 +177,7 @@ def controller(d, asm, x, preds, el) -> None:
     for s, expr in derivs.items():
         spec.add(f"d_{s}", base + ["q", "q_sat"], "\n    ".join(head + ["return " + expr]))
     law_doc = f"{ctl.law} controller inverting {el.name}.{rel} for '{a}' (state '{x}')"
-    blk = spec.build("inversion-controller", el.name, law_doc)
+    blk = spec.build(CONTROLLER_KIND, el.name, law_doc)
     zero = ctl.zero_at_equilibrium()
     if zero is not None:
         # read by emr.quasistatic.static_loops (the class is this block's own)

@@ -29,6 +29,7 @@ from emr.elements import COUPLING_MONO, COUPLING_MULTI
 from ..blockspec import BlockSpec
 from ..control import DISTRIBUTION, WEIGHTING, Block
 from ..errors import CriterionError, InversionError
+from ..kinds import DISTRIBUTION_KIND, WEIGHTING_KIND
 from ..strategy import RATIO, REFERENCE, WEIGHT, stray_note
 from .ranges import bounds, clip, limit_note, offer_range, take_range
 from .reading import wire
@@ -190,7 +191,7 @@ def distribution(d, asm, y, preds, el) -> None:
                      "return y"])
     offer_range(asm, spec, y, info.unit, reads, tuple(sums))
     what = "Σ k_D = 1" if all(c == 1.0 for c in coef.values()) else "y = Σ a_k y_k, Σ k_D = 1"
-    blk = spec.build("inversion-distribution", el.name,
+    blk = spec.build(DISTRIBUTION_KIND, el.name,
                      f"distribution of the reference of '{y}' between its branches ({what})")
     b = Block(name, DISTRIBUTION, el.name, rel, [q for _, q in on], asm.references[y], list(spec.measured),
               list(spec.held), list(spec.dropped), gains=criteria, element=blk)
@@ -295,7 +296,7 @@ def weighting(d, asm, x, cands) -> str:
     spec.internals[out] = Var(info.unit, f"weighted reference of '{x}'")
     spec.add(out, None, f"ks = {ks}\n    if abs(ks) < 1e-12:\n        return ({' + '.join(f'y{j}' for j in terms)})"
                         f" / {float(len(terms))}\n    return ({num}) / ks")
-    blk = spec.build("inversion-weighting", owner, f"weighting of the references of '{x}' (Σ k_W = 1)")
+    blk = spec.build(WEIGHTING_KIND, owner, f"weighting of the references of '{x}' (Σ k_W = 1)")
     b = Block(name, WEIGHTING, owner, info.relation or info.local if owner == info.element else local, [x],
               [s for s, _ in cands],
               gains=criteria, element=blk)

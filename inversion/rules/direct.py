@@ -21,6 +21,7 @@ from emr.jit import jitted
 from ..blockspec import BlockSpec
 from ..control import DIRECT, Block
 from ..errors import InversionError
+from ..kinds import DIRECT_KIND
 from .ranges import bounds, clip, declare_limited, finite_guard, limit_note, offer_range, take_range
 from .reading import wire
 from .relations import call_expr, inverse_args, rel_args, var_local
@@ -116,7 +117,7 @@ def direct(d, asm, y, preds, el) -> None:
     offer_range(asm, spec, y, info.unit, reads, tuple(
         finite_guard(a0, a1, end) + [f"return _f(PP, {call_expr(args, {**exprs, la: f'A{end}'})})"]
         for end in (0, 1)))
-    blk = spec.build("inversion-direct", el.name, f"direct inversion of {el.name}.{rel} for '{a}'")
+    blk = spec.build(DIRECT_KIND, el.name, f"direct inversion of {el.name}.{rel} for '{a}'")
     b = Block(name, DIRECT, el.name, rel, [a], asm.references[y], list(spec.measured), list(spec.held),
               list(spec.dropped), method=method, element=blk)
     b.limits = {a: limit_note(d, asm, a, carried)}

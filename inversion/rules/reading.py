@@ -28,6 +28,7 @@ from ..blockspec import BlockSpec
 from ..control import ESTIMATOR, Block
 from ..resolve import INF
 from ..errors import InversionError
+from ..kinds import ESTIMATOR_KIND
 from .relations import inverse_args, is_number, rel_args
 from .solve import solver_source
 
@@ -199,8 +200,10 @@ def estimate(d, asm, t):
     out = f"{tinfo.local}_est"
     spec.internals[out] = Var(tinfo.unit, f"estimate of '{t}' at the equilibrium of '{x}'")
     spec.add(out, None, "\n    ".join(lines + [f"return _clip({cur}, p.lo, p.hi)"]))
-    blk = spec.build("estimator", tinfo.element,
-                     f"steady-state estimate of tuning input '{t}' from the equilibrium of '{x}'")
+    # its holds were never started at their t = 0 values (only the inversions' were): kept so
+    blk = spec.build(ESTIMATOR_KIND, tinfo.element,
+                     f"steady-state estimate of tuning input '{t}' from the equilibrium of '{x}'",
+                     settled_holds=False)
     b = Block(name, ESTIMATOR, tinfo.element, f"{xel.name}.{rel} = 0", [t], x, list(spec.measured),
               list(spec.held), [], method="closed-form", element=blk)
     asm.add(b, spec.feeds)

@@ -15,6 +15,7 @@ from emr import Var
 
 from ..blocks import make_block
 from ..errors import CriterionError, InversionError
+from ..kinds import STRATEGY_KIND
 from ..strategy import REFERENCE
 from .relations import is_number
 
@@ -73,7 +74,7 @@ def reference_block(d, asm) -> None:
         if rate is not None:
             asm.run_inputs[f"{ref_name}.{local}_rate"] = rate
     if inputs:
-        asm.elements.append(make_block(ref_name, "strategy", inverts=None, inputs=inputs, internals={},
+        asm.elements.append(make_block(ref_name, STRATEGY_KIND, inverts=None, inputs=inputs, internals={},
                                        relations={}, doc="References of the objectives (run-time inputs)."))
     for q, src in asm.objective_sources.items():
         asm.offer(q, src)

@@ -8,6 +8,7 @@ import pytest
 from pydantic import Field
 
 import emr
+import inversion.kinds  # noqa: F401 - the hand-made blocks below use the control kinds inversion declares
 from emr import ELECTRICAL, EFFORT, FLOW, IN, OUT, ROTATION, ControlBlock, MultiCoupling, Params, Port, Source, Var
 from emr.library import (Capacitor, Chassis, Chopper, DCBus, DCMachine, Gearbox, Inductor, RoadLoad,
                          ShaftInertia, TorqueLoad, VoltageSource, Wheel, WheelCoupling)

@@ -10,6 +10,7 @@ from diagrams import style
 from emr.examples import ev_demo
 from inversion import derive_control
 from inversion.examples import ev_two_source
+from inversion.kinds import ESTIMATOR_FILL
 
 SVG = "{http://www.w3.org/2000/svg}"
 
@@ -90,7 +91,7 @@ def test_legend_names_every_control_kind_drawn(two_source_root):
     assert texts["estimator"] == "estimator" and texts["reference"] == "references (objectives)"
     assert texts["strategy"] == "strategy"
     est = entries["estimator"].find(f".//{SVG}polygon")
-    assert est.get("fill") == style.ESTIMATOR_FILL
+    assert est.get("fill") == ESTIMATOR_FILL
     assert entries["reference"].find(f"{SVG}rect").get("fill") == style.REFERENCE_FILL
     assert entries["strategy"].find(f"{SVG}rect").get("fill") == style.STRATEGY_FILL
     # under the bands, inside the drawing
