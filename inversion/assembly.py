@@ -56,6 +56,10 @@ class Assembly:
         Run-time inputs (``{"ref.v": (times, values)}``) of the closed loop.
     estimators : dict of str to str or None
         Tuning input → qualified output of its estimator (None: it has none).
+    estimates : dict of str to str
+        Canonical variable not measured → the qualified output (or state) of the block
+        estimating it (an observer a rule added, `derive_control(rules=...)`): the blocks
+        read it there instead of its nominal value (`inversion.rules.reading.wire`).
     used_supplies : set of tuple
         Strategy supplies (keys of `Derivation.supplies`) some block reads.
     objective_sources : dict of str to str
@@ -82,6 +86,7 @@ class Assembly:
     loop_time: dict[str, tuple[float, str]] = field(default_factory=dict)
     run_inputs: dict[str, Any] = field(default_factory=dict)
     estimators: dict[str, str | None] = field(default_factory=dict)
+    estimates: dict[str, str] = field(default_factory=dict)
     used_supplies: set[tuple] = field(default_factory=set)
     objective_sources: dict[str, str] = field(default_factory=dict)
     objective_rates: dict[str, str] = field(default_factory=dict)

@@ -43,7 +43,8 @@ class Block:
     held : list of str
         Measurements read through a one-step hold (they depend on a tuning input).
     estimated : list of str
-        Tuning inputs read through their estimator rather than measured.
+        Tuning inputs read through their estimator rather than measured, and variables
+        not measured read from the block estimating them (an observer).
     limits : dict of str to str
         For each reference the block outputs, how it is limited (the limits given,
         and the range the chain below reaches, `inversion.rules.ranges`).
@@ -193,15 +194,23 @@ class Control:
         ------
         emr.modelfile.ModelFileError
             An argument cannot be written (a callable reference or strategy factory).
+        InversionError
+            A rule given to `derive_control` is not registered (`inversion.rules.register_rule`).
         """
         from emr.modelfile import encode_value
 
+        from .rules import rule_name
+
+        request = dict(self.request)
+        if request.get("rules"):
+            # a rule is code: the file names it, and loading finds it registered under that name
+            request["rules"] = [rule_name(r) for r in request["rules"]]
         return {"format": "emr-control", "graph": self.plant.name, "paths": [list(p) for p in self.paths],
                 "objectives": dict(self.objectives),
                 "blocks": [b.to_dict() for b in self.blocks],
                 "strategy": None if self.strategy is None else self.strategy.name,
                 "separation": self.separation,
-                "request": encode_value(self.request, "request")}
+                "request": encode_value(request, "request")}
 
     def _repr_html_(self) -> str:
         from emr.display import html_table
@@ -251,7 +260,8 @@ class Control:
                 held = f"; held one step: {', '.join(b.held)}" if b.held else ""
                 lines.append(f"      measures {', '.join(b.measured)}{held}")
             if b.estimated:
-                lines.append(f"      reads the estimate of {', '.join(b.estimated)} (not the control output itself)")
+                lines.append(f"      reads the estimate of {', '.join(b.estimated)} (not the control output or "
+                             "the variable itself)")
             if b.dropped:
                 lines.append(f"      not compensated: {', '.join(b.dropped)}")
             if b.method == "newton":

@@ -65,7 +65,7 @@ from .errors import HeldTuningInputWarning, InversionError
 from .laws import Controller
 from .modelfile import mark
 from .resolve import DEFAULT_RESPONSE, SEPARATION, Derivation, resolve
-from .rules import RULES, reference_block, rule_for, weighting
+from .rules import RULES, reference_block, resolve_rules, rule_for, weighting
 from .rules.ranges import carried_set, feed_ranges
 from .timing import limited_times
 from .warn import warn
@@ -76,7 +76,7 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
                    controllers: dict[str, Controller] | None = None, strategy=None,
                    measured=None, compensate=None, limits: dict[str, tuple[float, float]] | None = None,
                    response_time: float | dict[str, float] | None = None,
-                   separation: float = SEPARATION, avoid=None) -> Control:
+                   separation: float = SEPARATION, avoid=None, rules=None) -> Control:
     """Derive the inversion-based control of ``graph``.
 
     Parameters
@@ -130,6 +130,12 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
         Variables no tuning path may cross (``["bat.T"]``).  Whatever the list, a path
         never crosses a source (its reaction, off the power chain) while another path
         reaches the objective (`inversion.paths`).
+    rules : list of Rule or str
+        Inversion rules (`inversion.rules.Rule`, or names registered with
+        `inversion.rules.register_rule`) tried before the library's `inversion.rules.RULES`:
+        the first that applies to a relation inverts it.  They are recorded in
+        `Control.request`; a control saves (`Control.to_json`) with the names of its
+        rules, which must be registered.
 
     Returns
     -------
@@ -151,10 +157,13 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
     >>> [b.kind for b in control.blocks]
     ['controller', 'direct', 'direct', 'direct', 'estimator', 'direct', 'controller', 'direct']
     """
+    own = resolve_rules(rules)[:-len(RULES)] if rules is not None else ()
+    tried = (*own, *RULES)
+
     def derive(rt):
         d = resolve(graph, objectives, tuning, controllers=controllers, strategy=strategy, measured=measured,
                     compensate=compensate, limits=limits, response_time=rt, separation=separation, avoid=avoid)
-        return d, close(d, build(d))
+        return d, close(d, build(d, tried))
 
     d, control = derive(response_time)
     longer = limited_times(d, control, control.start_values)
@@ -171,7 +180,8 @@ def derive_control(graph: Graph, objectives: dict[str, Any] | None = None, tunin
     # what was asked (not what was resolved from meta): enough to derive the same control again
     given = dict(objectives=objectives, tuning=tuning, controllers=controllers, strategy=strategy,
                  measured=measured, compensate=compensate, limits=limits, response_time=response_time,
-                 separation=separation, avoid=list(avoid) if avoid is not None and not isinstance(avoid, str) else avoid)
+                 separation=separation, avoid=list(avoid) if avoid is not None and not isinstance(avoid, str) else avoid,
+                 rules=list(own) or None)
     control.request = {k: v for k, v in given.items() if v is not None and not (k == "separation" and v == SEPARATION)}
     # the closed loop saves as its plant and this request (its blocks are generated code)
     mark(control)

@@ -25,8 +25,9 @@ Where several references meet on one variable they are merged by a weighting
 
 `RULES` lists the rules in the order they are tried: the first whose ``applies``
 accepts the relation is applied.  A new kind of element gets its rule by a `Rule`
-placed before the general ones, e.g. ``RULES = (Rule("gear-pair", is_gear_pair,
-gear_pair), *RULES)``, passed to `inversion.derive.build`.
+given to ``derive_control(..., rules=[Rule("gear-pair", is_gear_pair, gear_pair)])``,
+tried before the library's; registered by name (`register_rule`), it saves with the
+control and loads again (docs/inversion.md, "Adding a rule").
 
 Example
 -------
@@ -81,6 +82,85 @@ RULES: tuple[Rule, ...] = (
     Rule("direct", is_single_path, direct),
 )
 
+_REGISTRY: dict[str, Rule] = {}
+
+
+def register_rule(rule: Rule) -> Rule:
+    """Register ``rule`` under its name, so that a control derived with it saves and loads.
+
+    A control's JSON (`inversion.Control.to_json`) names the rules it was derived with;
+    `inversion.control_from_json` finds them here by name (a file never names code to
+    import).  Registering the same rule again is no conflict; returns ``rule``.
+
+    Raises
+    ------
+    InversionError
+        ``rule`` is no `Rule`, or another rule is registered under its name.
+    """
+    if not isinstance(rule, Rule):
+        raise InversionError(f"register_rule() takes an inversion.rules.Rule, got {type(rule).__name__}")
+    old = _REGISTRY.get(rule.name)
+    if old is not None and old != rule:
+        raise InversionError(f"an inversion rule named '{rule.name}' is already registered ({old}); give the new "
+                             "one another name")
+    return _REGISTRY.setdefault(rule.name, rule)
+
+
+def registered_rule(name: str) -> Rule:
+    """The rule registered under ``name``.
+
+    Raises
+    ------
+    InversionError
+        No rule is registered under that name (the message lists those that are).
+    """
+    if name not in _REGISTRY:
+        raise InversionError(f"no inversion rule is registered as {name!r} (registered: {', '.join(_REGISTRY)}); "
+                             "import the package that registers it (inversion.rules.register_rule)")
+    return _REGISTRY[name]
+
+
+def rule_name(rule: Rule) -> str:
+    """The name ``rule`` is registered under, to write it in a file.
+
+    Raises
+    ------
+    InversionError
+        ``rule`` is not registered (or another rule is, under its name).
+    """
+    if _REGISTRY.get(rule.name) != rule:
+        raise InversionError(f"inversion rule '{rule.name}' is not registered, so a control derived with it cannot "
+                             "be saved: register it with inversion.rules.register_rule(rule)")
+    return rule.name
+
+
+def resolve_rules(given) -> tuple[Rule, ...]:
+    """The rules ``derive_control(rules=given)`` tries: those given (rules or registered names), then `RULES`.
+
+    Raises
+    ------
+    InversionError
+        An entry that is neither a `Rule` nor a registered name.
+    """
+    if given is None:
+        return RULES
+    if isinstance(given, (str, Rule)):
+        given = [given]
+    out = []
+    for r in given:
+        if isinstance(r, str):
+            out.append(registered_rule(r))
+        elif isinstance(r, Rule):
+            out.append(r)
+        else:
+            raise InversionError(f"derive_control(rules=...): expected inversion.rules.Rule objects or registered "
+                                 f"rule names, got {type(r).__name__} {r!r}")
+    return (*out, *RULES)
+
+
+for _rule in RULES:
+    register_rule(_rule)
+
 
 def rule_for(d, x, preds, el, rules=RULES) -> Rule:
     """The first rule of ``rules`` applying to the relation of ``el`` giving ``x``.
@@ -103,6 +183,10 @@ __all__ = [
     "NEWTON_ITERS",
     "RULES",
     "Rule",
+    "register_rule",
+    "registered_rule",
+    "resolve_rules",
+    "rule_name",
     "controller",
     "direct",
     "distribution",

@@ -107,10 +107,16 @@ def controller(d, asm, x, preds, el) -> None:
     spec.feeds["ref"] = asm.references[x]
     spec.inputs["meas"] = Var(info.unit, f"measurement of '{x}'")
     if sensor(d, x, False)[0] == "nominal":
-        raise InversionError(f"{owner} needs its state '{x}' measured (no estimator is derived); "
-                             "keep it in measured=")
-    spec.feeds["meas"] = x
-    spec.measured.append(x)
+        if x not in asm.estimates:
+            raise InversionError(f"{owner} needs its state '{x}' measured (no block estimates it); keep it in "
+                                 "measured=, or give a rule adding an observer of it (derive_control(rules=...))")
+        # an observer a rule added before this controller estimates the state
+        spec.inputs["meas"] = Var(info.unit, f"estimate of '{x}'")
+        spec.feeds["meas"] = asm.estimates[x]
+        spec.estimated.append(x)
+    else:
+        spec.feeds["meas"] = x
+        spec.measured.append(x)
     exprs = {}
     la = None
     for local, q in args:

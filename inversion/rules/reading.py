@@ -9,7 +9,9 @@ block's source uses for it:
   through the control);
 * nominal — a parameter, when the variable is not measured or its compensation is dropped;
 * estimated — a tuning input read by an inversion is read through its estimator
-  (`estimate`): the value it takes at the equilibrium of its first accumulation.
+  (`estimate`): the value it takes at the equilibrium of its first accumulation; a
+  variable not measured (``measured={q: False}``) that a block estimates (an observer
+  added by a rule, `inversion.assembly.Assembly.estimates`) is read there.
 
 Example
 -------
@@ -92,6 +94,12 @@ def wire(d, asm, spec, local, q, owner, compensation=True, required=False):
     mode, nominal = sensor(d, q, compensation)
     info = d.variables.vars.get(q)
     unit = info.unit if info else "-"
+    if mode == "nominal" and q in asm.estimates and d.measured.get(q) is False:
+        # not measured, but a block (an observer a rule added) estimates it
+        spec.inputs[local] = Var(unit, f"estimate of '{q}'")
+        spec.feeds[local] = asm.estimates[q]
+        spec.estimated.append(q)
+        return local
     if mode == "nominal":
         if required and not is_number(d.measured.get(q)):
             raise InversionError(f"{owner} needs '{q}' measured: it is no compensation that can be dropped "
