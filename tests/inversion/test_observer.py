@@ -171,3 +171,11 @@ def test_an_unregistered_kind_is_drawn_generic_with_a_warning():
     # a rule not registered cannot be saved: the file could not name it
     with pytest.raises(InversionError, match=r"rule 'plain observer' is not registered"):
         plain.to_json()
+
+
+def test_the_closed_loop_saves_as_a_model_file_and_loads_with_its_rule(observed):
+    from emr import Graph
+
+    again = Graph.from_json(observed.graph.to_json())
+    assert sorted(again.elements) == sorted(observed.graph.elements)
+    assert again.elements["obs_chassis"].kind == OBSERVER and again.feeds["ctl_chassis.meas"] == "obs_chassis.v_hat"
