@@ -385,7 +385,7 @@ def _kind_problems(kind, ports, states, discrete, imposed, control=False) -> lis
         if problem:
             out.append(problem)
         elif kind in MODEL_KINDS:
-            out.append(f"a control block's kind names no power-level kind, not {kind!r}")
+            out.append(f"a control block's kind may not be a power-level kind ({kind!r})")
         if n:
             out.append("a control block exchanges information, not power: it has no power port")
     elif kind == SOURCE:

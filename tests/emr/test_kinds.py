@@ -22,7 +22,7 @@ def test_a_control_block_takes_any_kind_name_its_layer_declares():
 
 
 @pytest.mark.parametrize("kind, why", [("Observer", "must be lower-case words"), ("two words", "must be lower-case"),
-                                       ("source", "names no power-level kind")])
+                                       ("source", r"may not be a power-level kind")])
 def test_a_bad_control_kind_is_refused_naming_the_class(kind, why):
     with pytest.raises(DefinitionError, match=rf"element class 'Bad' \(.*\): .*{why}"):
         type("Bad", (ControlBlock,), {"kind": kind, "internals": {"y": Var("-", "y")},
