@@ -9,12 +9,14 @@ block's source uses for it:
   through the control);
 * nominal — a parameter, when the variable is not measured or its compensation is dropped;
 * estimated — a tuning input read by an inversion is read through its estimator
-  (`estimate`): the value it takes at the equilibrium of its first accumulation.
+  (`estimate`): the value it takes at the equilibrium of its first accumulation; a
+  variable not measured (``measured={q: False}``) that a block estimates (an observer
+  added by a rule, `inversion.assembly.Assembly.estimates`) is read there.
 
 Example
 -------
 >>> from emr.examples import ev_demo
->>> from inversion.derivation import Derivation
+>>> from inversion.resolve import Derivation
 >>> d = Derivation(ev_demo(), measured={"road.F": 250.0})
 >>> sensor(d, "chassis.v", compensation=True), sensor(d, "road.F", compensation=True)
 (('meas', None), ('nominal', 250.0))
@@ -22,12 +24,13 @@ Example
 from __future__ import annotations
 
 from emr import Var
+from emr.jit import jitted
 
-from ..assembly import BlockSpec
-from ..blocks import jit
+from ..blockspec import BlockSpec
 from ..control import ESTIMATOR, Block
-from ..derivation import INF
+from ..resolve import INF
 from ..errors import InversionError
+from ..kinds import ESTIMATOR_KIND
 from .relations import inverse_args, is_number, rel_args
 from .solve import solver_source
 
@@ -91,6 +94,12 @@ def wire(d, asm, spec, local, q, owner, compensation=True, required=False):
     mode, nominal = sensor(d, q, compensation)
     info = d.variables.vars.get(q)
     unit = info.unit if info else "-"
+    if mode == "nominal" and q in asm.estimates and d.measured.get(q) is False:
+        # not measured, but a block (an observer a rule added) estimates it
+        spec.inputs[local] = Var(unit, f"estimate of '{q}'")
+        spec.feeds[local] = asm.estimates[q]
+        spec.estimated.append(q)
+        return local
     if mode == "nominal":
         if required and not is_number(d.measured.get(q)):
             raise InversionError(f"{owner} needs '{q}' measured: it is no compensation that can be dropped "
@@ -162,7 +171,7 @@ def estimate(d, asm, t):
             exprs[local] = "t"
         else:
             exprs[local] = wire(d, asm, spec, f"w0_{local}", q, owner, compensation=False, required=True)
-    spec.env.update({"_f0": jit(xel.relations[rel]), "PP0": xel.params.as_tuple()})
+    spec.env.update({"_f0": jitted(xel.relations[rel]), "PP0": xel.params.as_tuple()})
     spec.params["lo"], spec.params["hi"] = (-INF, "unused lower bound"), (INF, "unused upper bound")
     _, lines = solver_source(xel, rel, args, la, exprs, "0.0", owner, spec, "-", "", fname="_f0", pname="PP0",
                              res="y0", warm=False, tag="0")
@@ -184,12 +193,12 @@ def estimate(d, asm, t):
         res = f"y{j}"
         inv = el.inverse(r, la)
         if inv is not None:
-            spec.env[f"_inv{j}"] = jit(inv)
+            spec.env[f"_inv{j}"] = jitted(inv)
             spec.env[f"PP{j}"] = el.params.as_tuple()
             call = "".join(", " + exprs[n] for n in inverse_args(inv)[1:])
             lines.append(f"{res} = _inv{j}(PP{j}, {cur}{call})")
         else:
-            spec.env.update({f"_f{j}": jit(el.relations[r]), f"PP{j}": el.params.as_tuple()})
+            spec.env.update({f"_f{j}": jitted(el.relations[r]), f"PP{j}": el.params.as_tuple()})
             _, solve = solver_source(el, r, args, la, exprs, cur, owner, spec, "-", "", fname=f"_f{j}",
                                      pname=f"PP{j}", res=res, warm=False, tag=str(j))
             lines += solve
@@ -199,8 +208,10 @@ def estimate(d, asm, t):
     out = f"{tinfo.local}_est"
     spec.internals[out] = Var(tinfo.unit, f"estimate of '{t}' at the equilibrium of '{x}'")
     spec.add(out, None, "\n    ".join(lines + [f"return _clip({cur}, p.lo, p.hi)"]))
-    blk = spec.build("estimator", tinfo.element,
-                     f"steady-state estimate of tuning input '{t}' from the equilibrium of '{x}'")
+    # its holds were never started at their t = 0 values (only the inversions' were): kept so
+    blk = spec.build(ESTIMATOR_KIND, tinfo.element,
+                     f"steady-state estimate of tuning input '{t}' from the equilibrium of '{x}'",
+                     settled_holds=False)
     b = Block(name, ESTIMATOR, tinfo.element, f"{xel.name}.{rel} = 0", [t], x, list(spec.measured),
               list(spec.held), [], method="closed-form", element=blk)
     asm.add(b, spec.feeds)

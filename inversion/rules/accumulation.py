@@ -11,20 +11,22 @@ relation for ``a``, the disturbances ``w`` compensated:
 
 with an anti-windup on the limited output.  The settling time aimed at is the one
 asked for the element, else the loop around it divided by the separation, else
-`inversion.derivation.DEFAULT_RESPONSE`.  A law using the rate of its reference
+`inversion.timing.DEFAULT_RESPONSE`.  A law using the rate of its reference
 (sliding modes) reads the objective's rate input, or differentiates its reference
 through a first-order filter `FILTER_RATIO` times faster than the loop.
 """
 from __future__ import annotations
 
 from emr import Var
+from emr.jit import jitted
 
-from ..assembly import BlockSpec
-from ..blocks import jit
+from ..blockspec import BlockSpec
 from ..control import CONTROLLER, Block
-from ..controllers import PI
-from ..derivation import DEFAULT_RESPONSE, INF
+from ..laws import PI
+from ..resolve import INF
+from ..timing import DEFAULT_RESPONSE
 from ..errors import InversionError, LoopSeparationWarning
+from ..kinds import CONTROLLER_KIND
 from ..warn import warn
 from .ranges import bounds, clip, declare_limited, finite_guard, limit_note, offer_range, take_range
 from .reading import sensor, wire
@@ -105,10 +107,16 @@ def controller(d, asm, x, preds, el) -> None:
     spec.feeds["ref"] = asm.references[x]
     spec.inputs["meas"] = Var(info.unit, f"measurement of '{x}'")
     if sensor(d, x, False)[0] == "nominal":
-        raise InversionError(f"{owner} needs its state '{x}' measured (no estimator is derived); "
-                             "keep it in measured=")
-    spec.feeds["meas"] = x
-    spec.measured.append(x)
+        if x not in asm.estimates:
+            raise InversionError(f"{owner} needs its state '{x}' measured (no block estimates it); keep it in "
+                                 "measured=, or give a rule adding an observer of it (derive_control(rules=...))")
+        # an observer a rule added before this controller estimates the state
+        spec.inputs["meas"] = Var(info.unit, f"estimate of '{x}'")
+        spec.feeds["meas"] = asm.estimates[x]
+        spec.estimated.append(x)
+    else:
+        spec.feeds["meas"] = x
+        spec.measured.append(x)
     exprs = {}
     la = None
     for local, q in args:
@@ -155,7 +163,7 @@ def controller(d, asm, x, preds, el) -> None:
     derivs = dict(ctl.deriv_source())
     if "rf" in states:
         derivs["rf"] = "rate"
-    spec.env.update({"_f": jit(fn), "PP": el.params.as_tuple()})
+    spec.env.update({"_f": jitted(fn), "PP": el.params.as_tuple()})
     # the state's range at equilibrium with a at the ends of its range: f(a_lo|hi, w, x) = 0,
     # one secant step on x through x = 0 and x = 1 (exact for an affine relation).  It reads
     # no measurement of x: a static loop (emr.quasistatic) feeds that from the reference
@@ -175,7 +183,7 @@ def controller(d, asm, x, preds, el) -> None:
     for s, expr in derivs.items():
         spec.add(f"d_{s}", base + ["q", "q_sat"], "\n    ".join(head + ["return " + expr]))
     law_doc = f"{ctl.law} controller inverting {el.name}.{rel} for '{a}' (state '{x}')"
-    blk = spec.build("inversion-controller", el.name, law_doc)
+    blk = spec.build(CONTROLLER_KIND, el.name, law_doc)
     zero = ctl.zero_at_equilibrium()
     if zero is not None:
         # read by emr.quasistatic.static_loops (the class is this block's own)
