@@ -116,7 +116,10 @@ def build(source: str, relations: dict, compiled: bool, *, name: str = "graph", 
     """
     text = module_source(source)
     label = f"emr-loop {name}"
-    base: dict = {"RK_C": _RK_C, "RK_A": _RK_A, "RK_B": _RK_B, "np": np}
+    # the program's constant tables (the RK4 tableau); imported here, emr.codegen imports this module
+    from .codegen.program import RK_TABLES
+
+    base: dict = {**RK_TABLES, "np": np}
     if not compiled:
         ns = define_functions(text, functions_of(text), {**base, "_segment": segment, **relations}, label)
         ns["_eval_call"] = ns["_eval"]
@@ -160,7 +163,7 @@ def _jit(text, relations, label, base, on_disk, types=""):
         py, path = define_functions(text, functions_of(text), env, label), None
         opts = {}
     ns = {"_eval": numba.njit(**OUTER, **opts)(py["_eval"]),
-          # on a sampled step: a call, not a second pasted copy (see _loop_source)
+          # on a sampled step: a call, not a second pasted copy (see emr.codegen.program.loop_function)
           "_eval_step": numba.njit(**INNER, **opts)(py["_eval_step"]),
           "_update": numba.njit(**INNER, **opts)(py["_update"]),
           **{f: numba.njit(**INNER, **opts)(py[f]) for f in OPTIONAL if f in py},
@@ -224,10 +227,6 @@ _BUILD_CACHE: OrderedDict = OrderedDict()
 
 
 _JIT_CACHE: dict = {}
-# RK4 tableau: stage times c, increments a of the next stage's state, weights b (×6)
-_RK_C = (0.0, 0.5, 0.5, 1.0)
-_RK_A = (0.5, 0.5, 1.0, 0.0)
-_RK_B = (1.0, 2.0, 2.0, 1.0)
 
 
 def jitted(fn):

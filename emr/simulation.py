@@ -172,13 +172,15 @@ class Simulation:
         # arguments of the types a run passes (a run builds its own arrays the same way)
         lay = self.layout
         n = lay.n_total
-        TT, VV, OFF, CNT, CUR = pack([(np.zeros(1), np.zeros(1))] * len(lay.inputs))
+        # the five arrays of the input tables: input_times, input_values, input_offsets,
+        # input_counts, input_cursors of the generated functions
+        tables = pack([(np.zeros(1), np.zeros(1))] * len(lay.inputs))
         x, v, dx = np.zeros(n), np.zeros(len(lay.values)), np.zeros(n)
         if self.method in ADAPTIVE:
-            return {"_eval_call": (0.0, x, v, dx, params, TT, VV, OFF, CNT, CUR)}
+            return {"_eval_call": (0.0, x, v, dx, params, *tables)}
         sample = np.ones(max(len(lay.discrete_blocks), 1), dtype=np.int64)
         log = np.zeros((3, 1 + n + len(lay.values)))
-        return {"_loop": (0, 1, 1, 1.0, 0.0, x, v, dx, np.zeros((6, max(n, 1))), params, TT, VV, OFF, CNT, CUR,
+        return {"_loop": (0, 1, 1, 1.0, 0.0, x, v, dx, np.zeros((6, max(n, 1))), params, *tables,
                           sample, np.zeros(sample.size, dtype=np.bool_), log, 1, 0)}
 
     def _compile(self, params) -> bool:
@@ -462,8 +464,7 @@ class Simulation:
         x, v = self.initial_state(initial)
         if self._py_ns is None:
             self._py_ns = jit.build(self.source, self._relations, compiled=False, name=self.graph.name)
-        TT, VV, OFF, CNT, CUR = pack(tables)
-        self._py_ns["_eval"](t, x, v, np.zeros(self.layout.n_total), self.params, TT, VV, OFF, CNT, CUR)
+        self._py_ns["_eval"](t, x, v, np.zeros(self.layout.n_total), self.params, *pack(tables))
         out = {q: float(x[i]) for i, q in enumerate(self.layout.states)}
         out.update({q: float(v[j]) for j, q in enumerate(self.layout.values)})
         return out
@@ -499,12 +500,12 @@ class Simulation:
         rows = -(-n_steps // every) + 1
         lay = self.layout
         ncol = 1 + lay.n_total + len(lay.values)
-        LOG = np.zeros((rows, ncol))
-        TT, VV, OFF, CNT, CUR = pack(tables)
+        log = np.zeros((rows, ncol))
+        packed = pack(tables)  # input_times, input_values, input_offsets, input_counts, input_cursors
         dx = np.zeros(lay.n_total)
-        W = np.zeros((6, max(lay.n_total, 1)))
-        SAMPLE = self._sample_steps()
-        DUE = np.zeros(SAMPLE.size, dtype=np.bool_)
+        work = np.zeros((6, max(lay.n_total, 1)))
+        sample_steps = self._sample_steps()
+        due = np.zeros(sample_steps.size, dtype=np.bool_)
         ns = self._ns
         bar = None
         if progress and n_steps >= 2:
@@ -518,8 +519,9 @@ class Simulation:
         while True:
             k1 = min(n_steps, k + chunk)
             # the last call also evaluates and logs the row at t_end
-            status, k, row = ns["_loop"](k, k1, int(k1 == n_steps), dt, t0, x, v, dx, W, self.params, TT, VV,
-                                         OFF, CNT, CUR, SAMPLE, DUE, LOG, every, row)
+            # the arguments in the order of the generated _loop (emr.codegen.program.LOOP_PARAMS)
+            status, k, row = ns["_loop"](k, k1, int(k1 == n_steps), dt, t0, x, v, dx, work, self.params, *packed,
+                                         sample_steps, due, log, every, row)
             if bar is not None:
                 bar.update(k - bar.n)
             if status or k >= n_steps:
@@ -531,7 +533,7 @@ class Simulation:
         info = {"method": self.method, "engine": self.engine, "dt": dt, "steps": k, "log_every": every,
                 "wall_s": wall, "compile_s": self.compile_s}
         # a full log is handed over as it is: copying 20 000 rows costs more than a short run
-        res = Result(self, LOG if row == LOG.shape[0] else LOG[:row].copy(), info)
+        res = Result(self, log if row == log.shape[0] else log[:row].copy(), info)
         if status:
             self._raise_nonfinite(res, t_last, x, v, tables)
         res.info["saturations"] = warn_saturations(self.graph, res)

@@ -15,7 +15,7 @@ bound over the eigenvalues :math:`\\lambda_i` of the Jacobian
 model itself) set no bound.
 
 :math:`J` is taken as ``method="linear-implicit-euler"`` takes it in the generated loop
-(`emr.codegen._jacobian_source`): forward differences of the generated evaluation
+(`emr.codegen.program.jacobian_function`): forward differences of the generated evaluation
 ``_eval`` with the increment :math:`h_j = \\sqrt{\\epsilon}\\,\\max(|x_j|, 1)`
 (`emr.codegen.JAC_REL_STEP`), the discrete states as they are.  A second set of
 differences, over :math:`10^{-4}\,\max(|x_j|, 1)` (`WIDE_REL`), keeps out the entries

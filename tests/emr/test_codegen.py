@@ -54,8 +54,8 @@ def test_generated_loop_evaluates_the_graph_at_one_call_site():
     assert loop.count("dx[0] = R_L__d_i(") == 1
     # the parameters are unpacked at each evaluation: hoisted out of the time loop, they
     # kept registers busy across the whole of it
-    assert loop.index("while True:") < loop.index("p1 = PS[1]")
-    assert "% log_every" not in loop.replace("k0 % log_every", "")
+    assert loop.index("while True:") < loop.index("p1 = params[1]")
+    assert "% log_every" not in loop.replace("k_start % log_every", "")
     ev = sim.source[sim.source.index("def _eval"):sim.source.index("def _update")]
     # states and values are local scalars inside _eval, written back once at its end
     assert "x_0 = x[0]" in ev and "dx[0] = R_L__d_i(p1, x_0, v_" in ev
@@ -176,7 +176,7 @@ def test_a_traceback_of_the_python_engine_shows_the_generated_line(tmp_path):
     frames = traceback.extract_tb(info.value.__traceback__)
     mine = [f for f in frames if f.filename.startswith("<emr-loop brittle ")]
     assert mine and "R_end__u(" in mine[-1].line and "# end.u [V]" in mine[-1].line
-    assert inspect.getsource(sim._ns["_loop"]).startswith("def _loop(k0, k1, last")
+    assert inspect.getsource(sim._ns["_loop"]).startswith("def _loop(k_start, k_end, last_call")
     out = sim.write_source(tmp_path / "loop" / "brittle.py")
     text = out.read_text()
     assert text.startswith("# generated loop of graph 'brittle'") and text.endswith(sim.source)
