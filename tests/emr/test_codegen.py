@@ -1,4 +1,4 @@
-"""The generated loop (emr/codegen.py): its shape, the compiled-code cache, chunked runs,
+"""The generated loop (emr/codegen/): its shape, the compiled-code cache, chunked runs,
 the RK4 stage loop, relations calling shared jitable helpers."""
 from __future__ import annotations
 
