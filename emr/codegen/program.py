@@ -330,8 +330,9 @@ def loop_function(b: _Builder, method: str, update: list, pasted: list,
     k, k_end, status, row, phase = Name("k"), Name("k_end"), Name("status"), Name("log_row"), Name("phase")
     i = Name("i")
     sampled = bool(update)
-    body = [
-        Comment("work holds the RK4 stage arrays: work[0] = x at step start, work[1] = k1 + 2 k2 + 2 k3 + k4"),
+    body = [Comment("work holds the RK4 stage arrays: work[0] = x at step start, work[1] = k1 + 2 k2 + 2 k3 + k4")
+            ] if method == "rk4" else []
+    body += [
         # a counter instead of k % log_every: an integer division per step costs as much
         # as a small graph's relations
         assign(phase, mod("k_start", "log_every")),
