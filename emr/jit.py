@@ -263,9 +263,11 @@ def locate_typing_error(graph, relations: dict, params):
     import numba
     from numba.core.errors import NumbaError
 
+    from .codegen.program import relation_name
+
     for k, el in enumerate(graph.elements.values()):
         for rel, fn in el.relations.items():
-            if relations.get(f"R_{el.name}__{rel}") is not fn:
+            if relations.get(relation_name(el.name, rel)) is not fn:
                 continue
             types = [numba.typeof(params[k])]
             for a in el.relation_args(rel):

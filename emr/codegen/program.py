@@ -92,6 +92,11 @@ class Program:
     method: str
 
 
+def relation_name(element: str, relation: str) -> str:
+    """The global name the program calls relation ``relation`` of element ``element`` by."""
+    return f"R_{element}__{relation}"
+
+
 def pairwise_sum(terms: list):
     """A balanced sum of expressions: its dependency chain is log2(n) additions long, not n."""
     if not terms:
@@ -130,7 +135,7 @@ class _Builder:
         return f"{what}{q} [{unit}]" + (f" {desc}" if desc else "")
 
     def call(self, el, rel: str) -> Call:
-        gname = f"R_{el.name}__{rel}"
+        gname = relation_name(el.name, rel)
         self.relations[gname] = el.relations[rel]
         args = [Name(f"p{self.pindex[el.name]}")]
         for a in el.relation_args(rel):
@@ -477,4 +482,4 @@ def build_program(graph, vg, layout: Layout, order: list[str], method: str,
 
 __all__ = ["JACOBIAN_EVERY", "JAC_REL_STEP", "Program", "RK_TABLES", "SAMPLED_AT_END", "build_program",
            "eval_function", "jacobian_function", "linear_implicit_increment", "loop_function", "pairwise_sum",
-           "update_function"]
+           "relation_name", "update_function"]
