@@ -218,8 +218,6 @@ def conflict_fix(graph, up: Tie, down: Tie, imposes: str, domain) -> str:
     ratio), or an accumulation imposing the other variable of the pair goes between them
     (two inductors in series: a capacitor between them), so that each keeps its own state.
     """
-    from .conflicts import merge_obstacle
-
     other = FLOW if imposes == EFFORT else EFFORT
     q = domain.effort if imposes == EFFORT else domain.flow
     between = (f"put {_store(domain, other)} between '{up.element}' and '{down.element}' so that each imposes "
@@ -229,6 +227,46 @@ def conflict_fix(graph, up: Tie, down: Tie, imposes: str, domain) -> str:
         return (f"merge them into one equivalent accumulation (Graph.resolve_conflicts() does it, keeping their "
                 f"stored energy), or {between}")
     return f"Graph.resolve_conflicts() cannot merge them ({obstacle}): merge them by hand, or {between}"
+
+
+def merge_roles(up, down):
+    """``(removed, kept)``: which of the tied accumulations ``up``, ``down`` the merging removes, or None."""
+    # the accumulation removed is the one at the doubly imposed link: its neighbour then
+    # joins the element across that link, whose causality fits (it imposes what the removed
+    # accumulation imposed).  One behind a conversion would leave that conversion facing
+    # a neighbour that imposes the same variable as itself.
+    if len(up.chain) == 1:
+        return up, down
+    if len(down.chain) == 1:
+        return down, up
+    return None
+
+
+def merge_obstacle(g, up, down) -> str | None:
+    """Why the merging rule cannot merge the tied accumulations ``up`` and ``down``, or None.
+
+    The rule needs one of them at the doubly imposed link, a storage coefficient on both,
+    a constant ratio along the tie, and a damping parameter on the kept one to carry the
+    removed one's damping.
+    """
+    chain = tuple(list(reversed(up.chain)) + down.chain)
+    roles = merge_roles(up, down)
+    if roles is None:
+        return (f"'{up.element}' and '{down.element}' both sit behind conversions ({' – '.join(chain)}): "
+                "merging one would need the causality of a conversion reversed")
+    rem, keep = roles
+    a, b = g.element(rem.element), g.element(keep.element)
+    for el in (a, b):
+        if el.coefficient is None:
+            return f"'{el.name}' ({type(el).__name__}) declares no storage coefficient"
+    if rem.gain is None or keep.gain is None or rem.gain == 0 or keep.gain == 0:
+        return (f"the tie between '{up.element}' and '{down.element}' has no constant ratio (a conversion "
+                "declares no tie_gain)")
+    da = getattr(a.params, a.damping) if a.damping else 0.0
+    if da and not b.damping:
+        return (f"'{a.name}' has damping {a.damping} = {da:g} but '{b.name}' ({type(b).__name__}) declares "
+                "no damping parameter to carry it")
+    return None
 
 
 def report(graph) -> str:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .check import CONFLICT, DOUBLE, Problem, association_conflict, conflict_fix
+from .check import CONFLICT, DOUBLE, Problem, association_conflict, conflict_fix, merge_obstacle, merge_roles
 from .errors import CausalityError
 from .registry import register
 
@@ -93,45 +93,6 @@ def resolve_conflicts(graph):
     raise CausalityError(g.name, problems)
 
 
-def _roles(up, down):
-    # the accumulation removed is the one at the doubly imposed link: its neighbour then
-    # joins the element across that link, whose causality fits (it imposes what the removed
-    # accumulation imposed).  One behind a conversion would leave that conversion facing
-    # a neighbour that imposes the same variable as itself.
-    if len(up.chain) == 1:
-        return up, down
-    if len(down.chain) == 1:
-        return down, up
-    return None
-
-
-def merge_obstacle(g, up, down) -> str | None:
-    """Why the merging rule cannot merge the tied accumulations ``up`` and ``down``, or None.
-
-    The rule needs one of them at the doubly imposed link, a storage coefficient on both,
-    a constant ratio along the tie, and a damping parameter on the kept one to carry the
-    removed one's damping.
-    """
-    chain = tuple(list(reversed(up.chain)) + down.chain)
-    roles = _roles(up, down)
-    if roles is None:
-        return (f"'{up.element}' and '{down.element}' both sit behind conversions ({' – '.join(chain)}): "
-                "merging one would need the causality of a conversion reversed")
-    rem, keep = roles
-    a, b = g.element(rem.element), g.element(keep.element)
-    for el in (a, b):
-        if el.coefficient is None:
-            return f"'{el.name}' ({type(el).__name__}) declares no storage coefficient"
-    if rem.gain is None or keep.gain is None or rem.gain == 0 or keep.gain == 0:
-        return (f"the tie between '{up.element}' and '{down.element}' has no constant ratio (a conversion "
-                "declares no tie_gain)")
-    da = getattr(a.params, a.damping) if a.damping else 0.0
-    if da and not b.damping:
-        return (f"'{a.name}' has damping {a.damping} = {da:g} but '{b.name}' ({type(b).__name__}) declares "
-                "no damping parameter to carry it")
-    return None
-
-
 def _merge(g, up, down) -> Merge:
     chain = tuple(list(reversed(up.chain)) + down.chain)
     obstacle = merge_obstacle(g, up, down)
@@ -141,7 +102,7 @@ def _merge(g, up, down) -> Merge:
         raise CausalityError(g.name, [Problem(
             CONFLICT, f"{obstacle}: {conflict_fix(g, up, down, kind, domain).split(': ', 1)[1]}",
             [up.element, down.element])])
-    rem, keep = _roles(up, down)
+    rem, keep = merge_roles(up, down)
     a, b = g.element(rem.element), g.element(keep.element)
     # the link variable is y = g_A x_A = g_B x_B, so x_A = k x_B
     k = keep.gain / rem.gain

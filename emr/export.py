@@ -17,7 +17,7 @@ A `Result` becomes
 The columns are those of ``Result.data``, in order: the states, the energy integrals of
 the audit (`audit_names`), then every other variable; then the aliases (`Result.aliases`:
 received variables such as ``bat.i``, fed inputs), each a copy of the column it reads, so
-that every name ``res[...]`` takes is a column.  `load_result` reads a file back as the
+that every name ``res[...]`` takes is a column.  `emr.results.load_result` reads a file back as the
 `Result` saved (aliases, audit, links, states and run figures in the metadata
 `result_meta`: the Parquet schema, a netCDF attribute, a JSON file beside a CSV file).
 
@@ -118,7 +118,7 @@ def to_pandas(res, names: list[str] | None = None):
 
 
 def result_meta(res, cols: list[str]) -> dict:
-    """What `load_result` needs besides the columns to give back the `Result` saved.
+    """What `emr.results.load_result` needs besides the columns to give back the `Result` saved.
 
     ``aliases`` maps each alias among ``cols`` to the column it reads (`Result.aliases`),
     ``states`` names the states, ``links`` lists every link as `Result.links` does and
@@ -311,40 +311,6 @@ def load(path):
     return df
 
 
-def load_result(path):
-    """Read a log written by `save` back as the `Result` saved (`Result.load`).
-
-    Its columns (``data``), aliases, units, descriptions, run figures (``info``), states,
-    links and energy audit are those of the result saved; an alias saved with its
-    column reads that column again.  A file without the metadata of `result_meta` (a CSV
-    file alone, a frame written by other means) gives a result whose every column is its
-    own, with no audit.
-
-    Raises
-    ------
-    EMRError
-        As `load`.
-    """
-    from .results import Result, _Saved
-
-    df = load(path)
-    attrs = dict(df.attrs)
-    meta = attrs.get(META_KEY) or {}
-    aliases = {a: c for a, c in (meta.get("aliases") or {}).items() if c in df.columns or c == "t"}
-    cols = [c for c in df.columns if c not in aliases]
-    data = np.empty((len(df), 1 + len(cols)))
-    data[:, 0] = df.index.to_numpy(dtype=float)
-    for j, c in enumerate(cols):
-        data[:, 1 + j] = df[c].to_numpy(dtype=float)
-    res = Result(None, data, attrs.get("info") or {})
-    units = dict(attrs.get("units") or {})
-    desc = dict(attrs.get("descriptions") or {})
-    res._saved = _Saved(Path(path), attrs.get("graph", ""), ["t"] + cols, aliases, units, desc,
-                        [q for q in meta.get("states", []) if q in df.columns],
-                        [tuple(x) for x in meta.get("links", [])], meta.get("audit"))
-    return res
-
-
 def _read_csv(path: Path, pd):
     df = pd.read_csv(path)
     units, names = {}, []
@@ -380,7 +346,7 @@ __all__ = [
     "load",
     "csv_sidecar",
     "load_dataset",
-    "load_result",
+    
     "result_meta",
     "provenance",
     "save",

@@ -416,13 +416,12 @@ class Result:
 
     @staticmethod
     def load(path) -> Result:
-        """Read a log written by `save` back as a `Result` (`emr.export.load_result`).
+        """Read a log written by `save` back as a `Result` (`load_result`).
 
         Its columns, aliases, units, descriptions, run figures, states, links and energy
         audit are those of the result saved (a CSV file keeps them in ``<file>.csv.json``
         beside it); ``graph`` is None: the graph itself is not in the file.
         """
-        from .export import load_result
 
         return load_result(path)
 
@@ -471,3 +470,39 @@ class _Saved:
         out = {n: j for j, n in enumerate(self.names)}
         out.update({a: out[c] for a, c in self.aliases.items() if c in out})
         return out
+
+
+def load_result(path):
+    """Read a log written by `save` back as the `Result` saved (`Result.load`).
+
+    Its columns (``data``), aliases, units, descriptions, run figures (``info``), states,
+    links and energy audit are those of the result saved; an alias saved with its
+    column reads that column again.  A file without the metadata of `result_meta` (a CSV
+    file alone, a frame written by other means) gives a result whose every column is its
+    own, with no audit.
+
+    Raises
+    ------
+    EMRError
+        As `load`.
+    """
+    from .export import META_KEY, load
+
+    df = load(path)
+    attrs = dict(df.attrs)
+    meta = attrs.get(META_KEY) or {}
+    aliases = {a: c for a, c in (meta.get("aliases") or {}).items() if c in df.columns or c == "t"}
+    cols = [c for c in df.columns if c not in aliases]
+    data = np.empty((len(df), 1 + len(cols)))
+    data[:, 0] = df.index.to_numpy(dtype=float)
+    for j, c in enumerate(cols):
+        data[:, 1 + j] = df[c].to_numpy(dtype=float)
+    res = Result(None, data, attrs.get("info") or {})
+    units = dict(attrs.get("units") or {})
+    desc = dict(attrs.get("descriptions") or {})
+    res._saved = _Saved(Path(path), attrs.get("graph", ""), ["t"] + cols, aliases, units, desc,
+                        [q for q in meta.get("states", []) if q in df.columns],
+                        [tuple(x) for x in meta.get("links", [])], meta.get("audit"))
+    return res
+
+

@@ -57,13 +57,14 @@ from typing import Any
 import networkx as nx
 
 from emr import Graph
+from emr.registry import register_derivation
 
 from .assembly import Assembly
 from .closing import close
 from .control import CONTROLLER, DIRECT, Block, Control
 from .errors import HeldTuningInputWarning, InversionError
 from .laws import Controller
-from .modelfile import mark
+from .modelfile import DERIVATION, mark
 from .resolve import DEFAULT_RESPONSE, SEPARATION, Derivation, resolve
 from .rules import RULES, reference_block, resolve_rules, rule_for, weighting
 from .rules.ranges import carried_set, feed_ranges
@@ -216,6 +217,23 @@ def control_from_json(data: dict, plant: Graph) -> Control:
                              f"{', '.join(dict.fromkeys(map(str, differ)))}): the plant or emr changed")
     return control
 
+
+
+def rebuild(plant, data: dict):
+    """The closed loop derived again on ``plant`` from the data `inversion.Control.to_json` wrote.
+
+    What a model file holding a closed loop is loaded through (`emr.registry.register_derivation`).
+
+    Raises
+    ------
+    InversionError
+        The data is no control's, was derived on another graph, or the blocks derived now
+        differ from those saved.
+    """
+    return control_from_json(data, plant).graph
+
+
+register_derivation(DERIVATION, rebuild)
 
 def build(d: Derivation, rules=RULES) -> Assembly:
     """Apply the inversion rules along the tuning paths of ``d``, outer loops first.

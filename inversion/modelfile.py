@@ -19,24 +19,10 @@ plant (`inversion.control_from_json`, which checks that the blocks are those sav
 from __future__ import annotations
 
 from emr.modelfile import mark_derived
-from emr.registry import register_derivation
 
-#: The name the model files give the derivation of a control (`emr.registry.register_derivation`).
+#: The name the model files give the derivation of a control (`emr.registry.register_derivation`;
+#: `inversion.derive` registers it, with the function deriving the loop again).
 DERIVATION = "inversion.derive_control"
-
-
-def rebuild(plant, data: dict):
-    """The closed loop derived again on ``plant`` from the data `inversion.Control.to_json` wrote.
-
-    Raises
-    ------
-    InversionError
-        The data is no control's, was derived on another graph, or the blocks derived now
-        differ from those saved.
-    """
-    from .derive import control_from_json
-
-    return control_from_json(data, plant).graph
 
 
 def mark(control) -> None:
@@ -44,6 +30,4 @@ def mark(control) -> None:
     mark_derived(control.graph, DERIVATION, control.plant, control.to_json)
 
 
-register_derivation(DERIVATION, rebuild)
-
-__all__ = ["DERIVATION", "rebuild", "mark"]
+__all__ = ["DERIVATION", "mark"]

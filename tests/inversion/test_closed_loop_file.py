@@ -15,7 +15,8 @@ from emr.modelfile import ModelFileError
 from emr.registry import RegistryError, derivation, register_derivation
 from inversion import FixedRatio, RuleBasedStrategy, derive_control
 from inversion.examples import ev_two_source
-from inversion.modelfile import DERIVATION, rebuild
+from inversion.derive import rebuild
+from inversion.modelfile import DERIVATION
 
 
 def _run(graph, inputs, t_end=0.2):
