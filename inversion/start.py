@@ -135,9 +135,12 @@ def apply_ramps(d, plan, sources: dict[str, str], run_inputs: dict, closed) -> N
             continue
         table = ramp_reference(d.objectives[x], x0, t_ramp)
         run_inputs[src] = table
-        rate, _ = reference_rate(table)
-        if f"{src}_rate" in run_inputs or is_number(d.objectives[x]):
-            run_inputs[f"{src}_rate"] = rate
+        if is_number(d.objectives[x]):
+            # the ramp's slope, then 0: a step at a repeated time stamp
+            slope = (float(d.objectives[x]) - x0) / t_ramp
+            run_inputs[f"{src}_rate"] = (np.array([0.0, t_ramp, t_ramp]), np.array([slope, slope, 0.0]))
+        elif f"{src}_rate" in run_inputs:
+            run_inputs[f"{src}_rate"] = reference_rate(table)[0]
         warn(f"{head}: {why}; its reference ramps from {x0:.4g} to {r0:.4g} {unit} over {t_ramp:.3g} s. "
              f"To start from a consistent state instead, give '{el}' its reference as initial state",
              InitialStateWarning)

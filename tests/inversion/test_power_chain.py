@@ -67,3 +67,18 @@ def test_emr_control_shows_paths_limits_and_anti_windup(capsys):
     out = capsys.readouterr().out
     assert "why: " in out and "anti-windup: back-calculation" in out
     assert "chop.m_ref limited to [0, 1] as given" in out
+
+
+def test_an_objective_far_from_its_reference_ramps_up_to_it():
+    from inversion import InitialStateWarning
+
+    with pytest.warns(InitialStateWarning, match=r"its reference ramps from 0 to 5 m/s over ([0-9.]+) s"):
+        control = derive_control(_drive(Chopper("chop")), objectives={"chassis.v": 5.0}, tuning=["chop.m"],
+                                 limits={"chop.m": (0.0, 1.0)})
+    times, values = control.inputs["ref.v"]
+    settling = control.block("ctl_chassis").settling_time
+    assert list(values) == [0.0, 5.0] and times[0] == 0.0 and times[1] >= settling
+    # the ramp's rate is fed to the laws that use it, then nothing
+    rate_t, rate_v = control.inputs["ref.v_rate"]
+    assert list(rate_t) == [0.0, times[1], times[1]] and rate_v[0] == pytest.approx(5.0 / times[1])
+    assert rate_v[-1] == 0.0
