@@ -63,8 +63,9 @@ def ramp_plan(d, blocks, values: dict[str, float]) -> dict[str, tuple[float, flo
             continue
         out_local, (raw_local, settling, _) = lim
         y, r = values.get(f"{el.name}.{out_local}"), values.get(f"{el.name}.{raw_local}")
-        if y is None or r is None or not abs(y - r) > 1e-9 * (1.0 + abs(r)):
+        if y is None or r is None:
             continue
+        limited = abs(y - r) > 1e-9 * (1.0 + abs(r))
         x0 = initial_value(d.graph, x)
         r0 = float(ref) if is_number(ref) else float(np.interp(0.0, ref[0], ref[1]))
         c = float(el.params.c)
@@ -75,6 +76,9 @@ def ramp_plan(d, blocks, values: dict[str, float]) -> dict[str, tuple[float, flo
             continue
         unit = d.variables.vars[x].unit
         loaders = loaded.get(x)
+        if not loaders and not limited:
+            # the chain below follows the step within its range: the loop's own response
+            continue
         if loaders:
             t_ramp = None
             why = (f"it holds what the loop of '{next(iter(loaders))}' draws on (through "

@@ -138,16 +138,28 @@ def limited_times(d, control, values: dict[str, float]) -> dict[str, tuple[float
     at the largest rate the ends of its output's range give (evaluated at t = 0, on
     ``values``).  An automatically tuned loop around it aiming faster than
     ``separation`` times that asks what the chain cannot give; its settling time is
-    lengthened to it.
+    lengthened to it.  A settling time given in ``response_time`` is kept, and so is one
+    whose objective's reference is given only at run time (what the loop asks at t = 0 is
+    then unknown).
     """
     from .rules.relations import rel_args
+
+    from .rules.relations import is_number
 
     blocks = {b.name: b for b in control.blocks}
     feeds = control.graph.feeds
     out: dict[str, tuple[float, str]] = {}
     for b in control.blocks:
         outer = blocks.get(b.outer) if b.kind == "controller" and b.outer else None
-        if outer is None or outer.target_time is None:
+        # only a settling time the tuning chose (none given), and only where what the loop asks
+        # at t = 0 is known: its objective's reference given now (a number or a table), not at
+        # run time (the loop is then assumed at rest, and what it asks at t = 0 says nothing)
+        if outer is None or outer.target_time is None or (outer.tuning_note or "").endswith("as given"):
+            continue
+        state = (b.element.loop or {}).get("state") or f"{b.inverts}.{b.relation[2:]}"
+        objective = next((p.objective for p in d.paths if state in p.variables), None)
+        ref = d.objectives.get(objective) if objective is not None else None
+        if not (is_number(ref) or (isinstance(ref, (tuple, list)) and len(ref) == 2)):
             continue
         blk, el = b.element, d.graph.elements[b.inverts]
         x = (blk.loop or {}).get("state") or f"{b.inverts}.{b.relation[2:]}"

@@ -12,6 +12,8 @@ from emr import Graph
 from emr.cli import MODELS_GROUP, load_model, registered
 
 MODELS = sorted(registered(MODELS_GROUP))
+#: Models whose closed loop takes long to compile: their round trip runs with the slow tests.
+LONG = {"fchev", "hev-power-split", "truck", "truck-two-source", "bev-pmsm"}
 
 
 def _short_run(g):
@@ -34,7 +36,7 @@ def test_every_registered_model_is_listed():
     assert {"ev-demo", "fchev", "truck", "truck-two-source"} <= set(MODELS)
 
 
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in LONG else n for n in MODELS])
 def test_model_file_round_trip(name):
     g = load_model(name)
     text = g.to_json()

@@ -47,6 +47,7 @@ def test_model_files_work_in_every_command(model_file, tmp_path, capsys):
     assert json.loads((tmp_path / "again.json").read_text())["name"] == "ev-demo"
 
 
+@pytest.mark.slow
 def test_simulate_with_control_and_a_table_input(tmp_path, capsys):
     table = tmp_path / "m.csv"
     table.write_text("time_s,chop.m\n0,0.5\n0.02,0.5\n0.02,0.7\n0.05,0.7\n")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import ast
 import re
 import sys
+import functools
 from importlib.metadata import packages_distributions
 from pathlib import Path
 
@@ -64,8 +65,14 @@ def _imported(node) -> list[str]:
     return [t for t in tops if t not in sys.stdlib_module_names and t not in FIRST_PARTY]
 
 
+@functools.lru_cache(maxsize=1)
+def _distributions() -> dict[str, list[str]]:
+    # scanning every installed distribution costs a second: once for the whole tree
+    return packages_distributions()
+
+
 def _distribution(module: str) -> str:
-    dists = packages_distributions().get(module)
+    dists = _distributions().get(module)
     assert dists, f"module '{module}' is imported by the code but belongs to no installed distribution"
     return _norm(dists[0])
 

@@ -107,6 +107,7 @@ def test_the_rule_adds_the_observer_read_by_the_controller(observed):
     assert observed.request["rules"] == [OBSERVER_RULE]
 
 
+@pytest.mark.slow
 def test_the_estimate_converges_and_the_loop_tracks_on_it(observed):
     res = observed.graph.compile(dt=1e-4, method="euler").run(3.0, {**observed.inputs, "ref.v": 12.0})
     t, v, v_hat = res.t, res["chassis.v"], res["obs_chassis.v_hat"]

@@ -258,8 +258,9 @@ def cwtvc():
     return load_cycle_csv(C_WTVC_CSV)
 
 
-# the default truck in every run; the two others (about 30 s each) with the slow tests
-@pytest.mark.parametrize("case", ["three_kept", pytest.param("two_paper", marks=pytest.mark.slow),
+# every case with the slow tests (about 25 s each)
+@pytest.mark.parametrize("case", [pytest.param("three_kept", marks=pytest.mark.slow),
+                                  pytest.param("two_paper", marks=pytest.mark.slow),
                                   pytest.param("tractor_kept", marks=pytest.mark.slow)])
 def test_the_closed_loops_through_a_model_file_give_the_former_results(case, cwtvc):
     cfg, spec = CASES[case]

@@ -154,6 +154,7 @@ def day(tmp_path_factory):
     return run_day(load_route(p), coarse=False)
 
 
+@pytest.mark.slow
 def test_the_day_swaps_refuels_and_carries_the_state(day):
     a, b = day.legs
     whats = [e.what for e in day.events]
