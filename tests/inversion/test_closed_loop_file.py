@@ -23,6 +23,7 @@ def _run(graph, inputs, t_end=0.2):
     return graph.compile(dt=1e-4, method="euler").run(t_end, inputs, progress=False)
 
 
+@pytest.mark.slow
 def test_two_source_closed_loop_saves_loads_and_runs_the_same(tmp_path):
     control = derive_control(ev_two_source(), strategy=FixedRatio({"chop_fc.i_O": 0.6, "chop_bat.i_O": 0.4}))
     closed = control.graph
@@ -191,6 +192,7 @@ STRATEGY_LIMITS = {"chop_fc.m": (0.0, 1.0), "chop_bat.m": (0.0, 1.0), "L_fc.i": 
                    "L_bat.i": (-300.0, 300.0), "wheel.F": (-5000.0, 5000.0)}
 
 
+@pytest.mark.slow
 def test_a_users_strategy_in_a_closed_loop(tmp_path):
     closed = derive_control(ev_two_source(), strategy=FuelCellUpTo40("ems"), limits=STRATEGY_LIMITS).graph
     with pytest.raises(ModelFileError, match=r"element 'ems': .*FuelCellUpTo40 is not a registered type: "

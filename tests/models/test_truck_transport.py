@@ -181,6 +181,7 @@ def test_the_day_swaps_refuels_and_carries_the_state(day):
         assert leg.h2_g > 0 and leg.battery_aheff_ah >= leg.battery_ah > 0
 
 
+@pytest.mark.slow
 def test_a_tank_that_runs_dry_is_a_clear_message():
     route = validate_route(json.loads(json.dumps({
         "tractor": {"tank_kg": 10.0, "h2_kg": 0.05, "reserve_kg": 0.01},
