@@ -417,6 +417,20 @@ def _assignment(tunings, reach, objs):
     return {t: assign[t] for t in tunings}
 
 
+def algebraic_descendants(vg, roots) -> set[str]:
+    """``roots`` and the link variables depending on them through algebraic relations only."""
+    seen = set(roots)
+    stack = list(roots)
+    while stack:
+        n = stack.pop()
+        for s in vg.dag.successors(n):
+            info = vg.vars.get(s)
+            if info is not None and info.role == "algebraic" and s not in seen:
+                seen.add(s)
+                stack.append(s)
+    return seen
+
+
 def path_order(paths) -> nx.DiGraph:
     """Union of the paths' variable edges ``argument → output`` (the order the rules are applied in)."""
     r = nx.DiGraph()
@@ -427,5 +441,5 @@ def path_order(paths) -> nx.DiGraph:
     return r
 
 
-__all__ = ["MAX_PATHS", "MAX_REFUSED", "TuningPath", "assign_paths", "augmented", "branch_paths", "find_path",
+__all__ = ["MAX_PATHS", "algebraic_descendants", "MAX_REFUSED", "TuningPath", "assign_paths", "augmented", "branch_paths", "find_path",
            "off_chain", "path_order"]

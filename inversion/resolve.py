@@ -43,7 +43,7 @@ from emr.variables import VariableGraph
 
 from .errors import InversionError
 from .laws import Controller
-from .paths import TuningPath, assign_paths, path_order
+from .paths import TuningPath, algebraic_descendants, assign_paths, path_order
 from .strategy import RATIO, REFERENCE, WEIGHT, Strategy, coupling_branches, describe_branches, resolve_strategy
 from .timing import DEFAULT_RESPONSE, objective_times
 
@@ -451,20 +451,6 @@ def resolve_structure(graph, vg, measured, compensate) -> tuple[dict[str, Any], 
         for q in {canonical(graph, vg, k, "compensated") for k in compensate}:
             comp[q] = True
     return rule, comp, comp_all
-
-
-def algebraic_descendants(vg, roots) -> set[str]:
-    """``roots`` and the link variables depending on them through algebraic relations only."""
-    seen = set(roots)
-    stack = list(roots)
-    while stack:
-        n = stack.pop()
-        for s in vg.dag.successors(n):
-            info = vg.vars.get(s)
-            if info is not None and info.role == "algebraic" and s not in seen:
-                seen.add(s)
-                stack.append(s)
-    return seen
 
 
 __all__ = [

@@ -31,6 +31,7 @@ import math
 import networkx as nx
 
 from .errors import LoopSeparationWarning
+from .paths import algebraic_descendants
 from .warn import warn
 
 #: Settling time of an objective loop when neither the call nor the graph's meta gives one [s].
@@ -55,24 +56,11 @@ def loads(vg, paths) -> dict[str, dict[str, str]]:
         for a, on_a in by_obj.items():
             if a == b:
                 continue
-            dep = _algebraic_descendants(vg, on_a - {a})
+            dep = algebraic_descendants(vg, on_a - {a})
             hit = next((q for q in dist if q in dep), None)
             if hit is not None:
                 out.setdefault(b, {})[a] = hit
     return out
-
-
-def _algebraic_descendants(vg, roots) -> set[str]:
-    seen = set(roots)
-    stack = list(roots)
-    while stack:
-        n = stack.pop()
-        for s in vg.dag.successors(n):
-            info = vg.vars.get(s)
-            if info is not None and info.role == "algebraic" and s not in seen:
-                seen.add(s)
-                stack.append(s)
-    return seen
 
 
 def objective_times(vg, paths, given: dict[str, float], separation: float) -> dict[str, tuple[float, str]]:
