@@ -28,6 +28,8 @@ import math
 
 import numpy as np
 
+from emr.errors import EMRError
+
 from .errors import InitialStateWarning
 from .rules.reference import reference_rate
 from .timing import loads
@@ -102,7 +104,7 @@ def consistent_element(el, local: str, value: float):
             continue
         try:
             new = el.with_params(**{field: value})
-        except Exception:  # noqa: BLE001 - a field that does not take the value is not the one
+        except (EMRError, ValueError, TypeError):  # a field that does not take the value is not the one
             continue
         if abs(float(new.initial_state().get(local, math.nan)) - value) <= 1e-12 * (1.0 + abs(value)):
             return new
