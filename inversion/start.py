@@ -33,7 +33,7 @@ from emr.errors import EMRError
 from .errors import InitialStateWarning
 from .rules.reference import reference_rate
 from .timing import loads
-from .rules.relations import initial_value, is_number
+from .rules.relations import initial_value, is_number, is_table
 from .warn import warn
 
 #: An objective is far from its reference when they differ by more than this fraction of the larger.
@@ -58,7 +58,7 @@ def ramp_plan(d, blocks, values: dict[str, float]) -> dict[str, tuple[float, flo
         if x not in d.objectives:
             continue
         ref = d.objectives[x]
-        if not (is_number(ref) or _is_table(ref)):
+        if not (is_number(ref) or is_table(ref)):
             continue
         lim = next(iter((el.limited or {}).items()), None)
         if lim is None:
@@ -152,8 +152,6 @@ def apply_ramps(d, plan, sources: dict[str, str], run_inputs: dict, closed) -> N
              InitialStateWarning)
 
 
-def _is_table(ref) -> bool:
-    return isinstance(ref, (tuple, list)) and len(ref) == 2 and np.ndim(ref[0]) == 1
 
 
 __all__ = ["FAR", "RAMP_MARGIN", "apply_ramps", "consistent_element", "ramp_plan", "ramp_reference"]

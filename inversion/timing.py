@@ -132,7 +132,7 @@ def limited_times(d, control, values: dict[str, float]) -> dict[str, tuple[float
     """
     from .rules.relations import rel_args
 
-    from .rules.relations import is_number
+    from .rules.relations import is_number, is_table
 
     blocks = {b.name: b for b in control.blocks}
     feeds = control.graph.feeds
@@ -147,7 +147,7 @@ def limited_times(d, control, values: dict[str, float]) -> dict[str, tuple[float
         state = (b.element.loop or {}).get("state") or f"{b.inverts}.{b.relation[2:]}"
         objective = next((p.objective for p in d.paths if state in p.variables), None)
         ref = d.objectives.get(objective) if objective is not None else None
-        if not (is_number(ref) or (isinstance(ref, (tuple, list)) and len(ref) == 2)):
+        if not (is_number(ref) or is_table(ref)):
             continue
         blk, el = b.element, d.graph.elements[b.inverts]
         x = (blk.loop or {}).get("state") or f"{b.inverts}.{b.relation[2:]}"

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import inspect
 
+import numpy as np
+
 
 def rel_args(el, rel, vg) -> list[tuple[str, str | None]]:
     """The arguments of relation ``rel`` of ``el``: ``(local, canonical variable)``; a group gives None."""
@@ -70,4 +72,9 @@ def is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-__all__ = ["call_expr", "group_of", "initial_value", "inverse_args", "is_number", "rel_args", "var_local"]
+def is_table(v) -> bool:
+    """A ``(times, values)`` reference: a pair whose first item is one-dimensional."""
+    return isinstance(v, (tuple, list)) and len(v) == 2 and np.ndim(v[0]) == 1
+
+
+__all__ = ["call_expr", "group_of", "initial_value", "inverse_args", "is_number", "is_table", "rel_args", "var_local"]
