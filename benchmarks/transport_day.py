@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import trapezoid
 
-from models.cycles import DrivingCycle, load_cycle_csv
+from models.cycles import DrivingCycle, cycle_from
 from models.truck.control import COARSE_DT, coarse as coarse_loop, controlled
 from models.truck.plant import Configuration, TruckSpec, cycle_demand
 
@@ -63,7 +63,7 @@ def main() -> None:
     ap.add_argument("--rk4", action="store_true")
     ap.add_argument("--no-fig3", action="store_true", help="skip Figure 3's day on the transport system")
     args = ap.parse_args()
-    cyc = load_cycle_csv(args.cycle)
+    cyc = cycle_from(args.cycle)
     spec, cfg = TruckSpec(), Configuration()
     t, p = cycle_demand(cyc, spec)
     g, inputs = controlled(cfg, spec, cyc, t=t, p_req=p)

@@ -14,7 +14,7 @@ import json
 import time
 from pathlib import Path
 
-from models.cycles import load_cycle_csv
+from models.cycles import cycle_from
 from models.truck.sweep import CUTOFFS, cutoff_sweep, plot_sweep, table
 
 HERE = Path(__file__).resolve().parent
@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--out", default="results/truck_sweep")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
-    cycle = load_cycle_csv(args.cycle)
+    cycle = cycle_from(args.cycle)
     t0 = time.perf_counter()
     rows = cutoff_sweep(cycle, CUTOFFS, workers=args.workers)
     wall = time.perf_counter() - t0

@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-from models.cycles import load_cycle_csv
+from models.cycles import CycleError, cycle_from
 from models.study_io import steps_from_args
 from models.truck.plant import Configuration
 from models.truck.study import STEPS, run_vehicle, table, write_outputs
@@ -36,14 +36,15 @@ DEFAULT_CYCLE = Path(__file__).resolve().parents[1].parent / "shared" / "cycles"
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cycle", default=str(DEFAULT_CYCLE), help="cycle CSV (C-WTVC by default)")
+    ap.add_argument("--cycle", default=str(DEFAULT_CYCLE), help="cycle CSV (C-WTVC by default) or a standard cycle's name")
     ap.add_argument("--dt", type=float, default=STEPS.dt, help="fixed step [s]")
     ap.add_argument("--out", default="results/truck", help="directory for plots and summary.json")
     args = ap.parse_args(argv)
-    if not Path(args.cycle).is_file():
-        print(f"cycle file not found: {args.cycle} (give --cycle FILE)", file=sys.stderr)
+    try:
+        cycle = cycle_from(args.cycle)
+    except CycleError as exc:
+        print(f"{exc} (give --cycle FILE or NAME)", file=sys.stderr)
         return 2
-    cycle = load_cycle_csv(args.cycle)
     steps = steps_from_args(args, STEPS)
     runs, figures = [], {}
     for name, cfg in (("three_source", Configuration()), ("two_source", Configuration(ultracap=False))):

@@ -2,7 +2,7 @@
 
 ::
 
-    emr sweep MODEL --param KEY=V1,V2,... [--param ...] [--control] [--cycle FILE] [--metric NAME ...]
+    emr sweep MODEL --param KEY=V1,V2,... [--param ...] [--control] [--cycle FILE|NAME] [--metric NAME ...]
               [--limit METRIC=MAX ...] [--t-end T] [--workers N] [--scheduler ADDRESS] --out DIR
 
 Every ``--param`` is an axis of a grid (`emr.study.grid`: the cartesian product, the first
@@ -16,8 +16,8 @@ lists them).  ``--metric`` takes the names of `emr.metrics` (``final:VAR``,
 ``swing:VAR``, ``rmse:A,B``, ``lost:ELEMENT``, ...) and those the model provides
 (``graph.meta["metrics"]``, every one of them when no ``--metric`` is given).
 ``--cycle FILE`` replaces the inputs: through the model's own reader
-(``graph.meta["load_cycle"]``, e.g. a ``time_s,speed_kmh`` driving cycle) or, without
-one, a CSV whose first column is the time [s] and whose other columns are named after
+(``graph.meta["load_cycle"]``, e.g. a ``time_s,speed_kmh`` driving cycle, which may also
+take a name that is not a file: the FCHEV's reads ``--cycle us06``) or, without one, a CSV whose first column is the time [s] and whose other columns are named after
 inputs.  ``--scheduler`` is ``threads`` (the default), ``serial``, ``dask`` (a local
 cluster of ``--workers`` processes) or the address of a Dask scheduler.
 
@@ -52,7 +52,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--control", action="store_true",
                         help="derive the control from the model's meta and sweep the closed loop (its strategy's "
                              "and control blocks' parameters are keys: ems.tau, ctl_chassis.kp, ...)")
-    parser.add_argument("--cycle", default=None, help="inputs from a file (the model's cycle, or a CSV t,input,...)")
+    parser.add_argument("--cycle", default=None, help="inputs from a file (the model's cycle, or a CSV t,input,...), or a name the "
+                             "model's reader knows (a standard driving cycle: emr cycles)")
     parser.add_argument("--metric", action="append", default=[], metavar="NAME",
                         help="a metric of each case (repeatable; default: the model's own)")
     parser.add_argument("--limit", action="append", default=[], metavar="METRIC=MAX",
@@ -123,12 +124,13 @@ def parse_limits(items, metrics: list[str]) -> dict[str, float]:
 def read_inputs(graph, path: str) -> dict:
     """Inputs (and end time) from ``path``: the model's reader, or a CSV of input tables."""
     p = Path(path)
-    if not p.is_file():
-        raise EMRError(f"--cycle '{path}': no such file")
     reader = graph.meta.get("load_cycle")
+    if not p.is_file() and reader is None:
+        raise EMRError(f"--cycle '{path}': no such file")
     if reader is not None:
         try:
-            return dict(reader(p))
+            # a name that is not a file goes to the model's reader as given (a standard cycle's name)
+            return dict(reader(p if p.is_file() else str(path)))
         except EMRError:
             raise
         except Exception as exc:  # noqa: BLE001 - the model's code: any failure is named

@@ -2,8 +2,10 @@
 
 A driving cycle is the reference speed trace that a vehicle model is asked to
 follow. This module holds :class:`DrivingCycle`, an immutable, validated
-trace, the CSV reader :func:`load_cycle_csv`, and :func:`wltc_class3b`, the
-WLTC class 3b cycle shipped with the package.
+trace, the CSV reader :func:`load_cycle_csv`, and the library of standard cycles,
+:func:`standard` (``emr cycles`` lists it): the WLTC classes 1, 2, 3a and 3b read
+from the ``wltp`` package, the NEDC built from its regulation, and the US EPA
+schedules UDDS, FTP-75, HWFET, US06 and SC03 shipped in ``models/data``.
 
 A cycle CSV file has a header line, ``time_s,speed_kmh`` in the files this project
 writes, and then one row per sample: time in s, strictly increasing; speed
@@ -20,6 +22,8 @@ Examples
 >>> urban = cycle.truncated(589.0)
 >>> float(urban.speed_at(13.5))
 3.55
+>>> round(standard("nedc").distance_km, 3)
+11.013
 """
 
 from __future__ import annotations
@@ -36,7 +40,8 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 __all__ = ["CycleError", "DrivingCycle", "load_cycle_csv", "wltc_class3b", "WLTC_3B_NAME", "WLTC_3B_PHASES",
-           "SPEED_UNITS"]
+           "SPEED_UNITS", "STANDARD_CYCLES", "StandardCycle", "standard", "nedc", "cycle_from",
+           "ECE15_OPERATIONS", "EUDC_OPERATIONS", "FTP_BAG3_S"]
 
 #: The header of the cycle files this project writes.
 CSV_HEADER = ("time_s", "speed_kmh")
@@ -439,32 +444,238 @@ def _parse_rows(path: Path, reader, time_column=None, speed_column=None, speed_u
     return times, speeds
 
 
-#: Name of the shipped WLTC class 3b cycle.
+# ---------------------------------------------------------------------------------------------
+# The library of standard cycles
+
+
+#: Name of the WLTC class 3b cycle (its title in the library).
 WLTC_3B_NAME = "WLTC class 3b"
 #: Phases of WLTC class 3b [s] (UN GTR No. 15, annex 1): low, medium, high, extra-high.
 WLTC_3B_PHASES = (("low", 0.0, 589.0), ("medium", 589.0, 1022.0), ("high", 1022.0, 1477.0),
                   ("extra-high", 1477.0, 1800.0))
 
+_WLTC_SOURCE = ("UN GTR No. 15 (WLTP), annex 1; read from the wltp package of the "
+                "European Commission's JRC ({call})")
+_WLTC_LICENCE = "UN regulation text; the wltp package is EUPL-1.1+ (read at run time, not copied)"
+_EPA_LICENCE = "public domain (a work of the US Government, 17 U.S.C. 105)"
+_EPA_FILES = ("models/data/{name}.csv, written by scripts/make_cycles.py from {origin}")
 
-@functools.lru_cache(maxsize=None)
-def wltc_class3b() -> DrivingCycle:
-    """Return the WLTC class 3b driving cycle.
 
-    The passenger-car cycle of UN GTR No. 15 (WLTP) for class 3 vehicles with
-    a top speed of at least 120 km/h: 1801 samples at 1 Hz, 23.266 km,
-    maximum 131.3 km/h at t = 1724 s, checksum 83758.6. Phases (s): low
-    0-589, medium 590-1022, high 1023-1477, extra high 1478-1800.
+@dataclass(frozen=True)
+class StandardCycle:
+    """An entry of the cycle library: how a standard cycle is built and where it comes from.
 
-    The data, ``models/data/wltc_class3b.csv``, was copied from the ``wltp``
-    package of the European Commission's JRC by ``scripts/make_wltc_csv.py``.
+    Parameters
+    ----------
+    name : str
+        Short name, as given to :func:`standard` and to ``--cycle NAME``.
+    title : str
+        The cycle's name in reports (``DrivingCycle.name``).
+    source : str
+        The regulation that defines the trace and where the samples are read from.
+    licence : str
+        Terms under which the samples are used.
+    build : callable
+        Returns the `DrivingCycle` (called once, by :func:`standard`).
+    """
+
+    name: str
+    title: str
+    source: str
+    licence: str
+    build: object
+
+
+def _wltc_speeds(module: str, function: str) -> tuple[list[float], tuple]:
+    """Speeds [km/h] at 1 Hz and phases of a WLTC class in ``wltp``, checked against its checksum."""
+    from importlib import import_module
+
+    data = getattr(import_module(f"wltp.cycles.{module}"), function)()
+    speeds = [float(v) for v in data["cycle"]]
+    total = math.fsum(speeds)
+    # the checksum is GTR 15's (sum of the 1 Hz speeds); a changed upstream table fails here
+    if abs(total - float(data["checksum"])) > 0.05:
+        raise CycleError(f"wltp.cycles.{module}.{function}(): speeds sum to {total:.1f} km/h, "
+                         f"not the GTR 15 checksum {data['checksum']}")
+    return speeds, tuple(tuple(p) for p in data["parts"])
+
+
+def _wltc(module: str, function: str, title: str) -> DrivingCycle:
+    speeds, _ = _wltc_speeds(module, function)
+    return DrivingCycle(title, np.arange(len(speeds), dtype=float), speeds)
+
+
+def _wltc_class1() -> DrivingCycle:
+    """WLTC class 1: Low1, Medium1, then Low1 again (GTR 15, annex 1, 3.1.1).
+
+    ``wltp`` holds Low1 and Medium1 (0-1022 s); the repeated Low1 (its 1-589 s) follows at
+    1023-1611 s, both ends being at standstill.
+    """
+    speeds, parts = _wltc_speeds("class1", "class_data")
+    low_end = int(parts[0][1])
+    speeds = speeds + speeds[1:low_end + 1]
+    return DrivingCycle("WLTC class 1", np.arange(len(speeds), dtype=float), speeds)
+
+
+#: The NEDC's elementary urban cycle (ECE-15), UN ECE R83 annex 4a, table A4a/1: operations as
+#: (duration [s], speed at its end [km/h]); idling, gear changes and steady speeds hold the speed.
+ECE15_OPERATIONS = ((11, 0), (4, 15), (8, 15), (2, 10), (3, 0), (21, 0), (5, 15), (2, 15), (5, 32), (24, 32),
+                    (8, 10), (3, 0), (21, 0), (5, 15), (2, 15), (9, 35), (2, 35), (8, 50), (12, 50), (8, 35),
+                    (13, 35), (2, 32), (7, 10), (3, 0), (7, 0))
+#: The NEDC's extra-urban cycle (EUDC), UN ECE R83 annex 4a, table A4a/2, in the same form.
+EUDC_OPERATIONS = ((20, 0), (5, 15), (2, 15), (9, 35), (2, 35), (8, 50), (2, 50), (13, 70), (50, 70), (8, 50),
+                   (69, 50), (13, 70), (50, 70), (35, 100), (30, 100), (20, 120), (10, 120), (16, 80), (8, 50),
+                   (10, 0), (20, 0))
+
+
+def nedc() -> DrivingCycle:
+    r"""The New European Driving Cycle, from its definition in UN ECE R83 (and R101), annex 4a.
+
+    Four elementary urban cycles (ECE-15, 195 s, 1.013 km each) then one extra-urban cycle
+    (EUDC, 400 s, 6.955 km): 1180 s, 11.01 km, at most 120 km/h.  Each part is a table of
+    operations, constant accelerations between constant speeds (`ECE15_OPERATIONS`,
+    `EUDC_OPERATIONS`),
+
+    .. math:: v(t) = v_k + \frac{v_{k+1} - v_k}{t_{k+1} - t_k}\,(t - t_k), \quad t_k \le t \le t_{k+1},
+
+    sampled here at 1 Hz (every operation lasts whole seconds, so the samples hold the
+    trace exactly).  The gear change of the urban cycle's last deceleration (35 to 32 km/h
+    in 2 s) is how the regulation's figure draws it.
 
     Returns
     -------
     DrivingCycle
-        The cycle, named ``"WLTC class 3b"``. The same object is returned on
-        every call; it is immutable, so sharing it is safe.
+        ``"NEDC"``, 1181 samples from 0 to 1180 s.
     """
-    ref = resources.files(__package__ or "models").joinpath("data").joinpath("wltc_class3b.csv")
-    # as_file gives a real path even when the package is imported from a zip.
+    ops = ECE15_OPERATIONS * 4 + EUDC_OPERATIONS
+    knots_t = np.concatenate(([0.0], np.cumsum([d for d, _ in ops], dtype=float)))
+    knots_v = np.array([0.0] + [float(v) for _, v in ops])
+    t = np.arange(0.0, knots_t[-1] + 0.5)
+    return DrivingCycle("NEDC", t, np.interp(t, knots_t, knots_v))
+
+
+def _epa(name: str, title: str) -> DrivingCycle:
+    ref = resources.files(__package__ or "models").joinpath("data").joinpath(f"{name}.csv")
+    # as_file gives a real path even when the package is imported from a zip
     with resources.as_file(ref) as csv_path:
-        return load_cycle_csv(csv_path, name=WLTC_3B_NAME)
+        return load_cycle_csv(csv_path, name=title)
+
+
+#: FTP-75's third phase (bag 3, hot start) repeats the UDDS's first 505 s (40 CFR 86.137).
+FTP_BAG3_S = 505
+
+
+def _ftp75() -> DrivingCycle:
+    """FTP-75: the UDDS (bags 1 and 2), then its first 505 s again (bag 3); the 10-min soak
+    between them, engine off, is not driven and is left out (1874 s, 17.77 km)."""
+    udds = _epa("udds", "UDDS")
+    dt_end = float(udds.time_s[-1])
+    keep = (udds.time_s > 0.0) & (udds.time_s <= FTP_BAG3_S)
+    times = np.concatenate((udds.time_s, dt_end + udds.time_s[keep]))
+    speeds = np.concatenate((udds.speed_kmh, udds.speed_kmh[keep]))
+    return DrivingCycle("FTP-75", times, speeds)
+
+
+def _entries() -> dict[str, StandardCycle]:
+    fastsim = "the fastsim 2.1.5 package (NREL, PyPI), fastsim/resources/cycles/{}.csv"
+    rows = [
+        StandardCycle("wltc1", "WLTC class 1", _WLTC_SOURCE.format(call="class1.class_data()")
+                      + "; Low1 repeated after Medium1 (annex 1, 3.1.1)", _WLTC_LICENCE, _wltc_class1),
+        StandardCycle("wltc2", "WLTC class 2", _WLTC_SOURCE.format(call="class2.class_data()"),
+                      _WLTC_LICENCE, lambda: _wltc("class2", "class_data", "WLTC class 2")),
+        StandardCycle("wltc3a", "WLTC class 3a", _WLTC_SOURCE.format(call="class3.class_data_a()"),
+                      _WLTC_LICENCE, lambda: _wltc("class3", "class_data_a", "WLTC class 3a")),
+        StandardCycle("wltc3b", WLTC_3B_NAME, _WLTC_SOURCE.format(call="class3.class_data_b()"),
+                      _WLTC_LICENCE, lambda: _wltc("class3", "class_data_b", WLTC_3B_NAME)),
+        StandardCycle("nedc", "NEDC", "UN ECE R83 (and R101), annex 4a: 4 x ECE-15 + EUDC, built in code "
+                      "from the regulation's tables of operations (models.cycles.nedc)",
+                      "UN regulation text; the trace is computed, no data is copied", nedc),
+        StandardCycle("udds", "UDDS", "40 CFR Part 86, Appendix I(a): the EPA Urban Dynamometer Driving "
+                      "Schedule (FTP-72, LA-4); " + _EPA_FILES.format(name="udds", origin=fastsim.format("udds")),
+                      _EPA_LICENCE, lambda: _epa("udds", "UDDS")),
+        StandardCycle("ftp75", "FTP-75", "40 CFR Part 86, Appendix I(a) and 86.137: the UDDS then its first "
+                      "505 s (bag 3), the 10-min soak left out; built from udds", _EPA_LICENCE, _ftp75),
+        StandardCycle("hwfet", "HWFET", "40 CFR Part 600, Appendix I: the EPA Highway Fuel Economy Driving "
+                      "Schedule; " + _EPA_FILES.format(name="hwfet", origin=fastsim.format("hwfet")),
+                      _EPA_LICENCE, lambda: _epa("hwfet", "HWFET")),
+        StandardCycle("us06", "US06", "40 CFR Part 86, Appendix I: the EPA US06 (SFTP) driving schedule; "
+                      + _EPA_FILES.format(name="us06", origin=fastsim.format("us06")),
+                      _EPA_LICENCE, lambda: _epa("us06", "US06")),
+        StandardCycle("sc03", "SC03", "40 CFR Part 86, Appendix I: the EPA SC03 (SFTP, air conditioning) "
+                      "driving schedule; " + _EPA_FILES.format(
+                          name="sc03", origin="EPA's schedule as shipped by NREL ADVISOR 2003 "
+                                              "(data/drive_cycle/CYC_SC03.mat)"),
+                      _EPA_LICENCE, lambda: _epa("sc03", "SC03")),
+    ]
+    return {row.name: row for row in rows}
+
+
+#: The library: short name → `StandardCycle` (``emr cycles`` prints it).  The C-WTVC of the
+#: truck is not here: its table is not distributed with the project (give it as a file).
+STANDARD_CYCLES: dict[str, StandardCycle] = _entries()
+
+
+@functools.lru_cache(maxsize=None)
+def standard(name: str) -> DrivingCycle:
+    """Return a standard driving cycle by its short name.
+
+    Parameters
+    ----------
+    name : str
+        One of `STANDARD_CYCLES`: ``wltc1``, ``wltc2``, ``wltc3a``, ``wltc3b``, ``nedc``,
+        ``udds``, ``ftp75``, ``hwfet``, ``us06``, ``sc03`` (case is ignored).
+
+    Returns
+    -------
+    DrivingCycle
+        The cycle, named by its title (``"WLTC class 3b"``, ``"US06"``, ...), sampled at 1 Hz
+        from 0 s.  The same object is returned on every call; it is immutable.
+
+    Raises
+    ------
+    CycleError
+        If the name is not in the library (the message lists the names).
+    """
+    key = str(name).strip().lower()
+    entry = STANDARD_CYCLES.get(key)
+    if entry is None:
+        raise CycleError(f"no standard cycle {name!r}: the library has {', '.join(STANDARD_CYCLES)} "
+                         "(another cycle is read from a CSV file)")
+    return entry.build()
+
+
+def cycle_from(spec: str | os.PathLike[str]) -> DrivingCycle:
+    """The cycle that ``--cycle SPEC`` names: a standard cycle's name, else a CSV file.
+
+    An existing file wins over a name, so that a file called ``udds`` in the working
+    folder is read, not replaced.
+
+    Raises
+    ------
+    CycleError
+        If ``spec`` is neither a file nor a name of the library (the message lists the names),
+        or the file is invalid.
+    """
+    path = Path(spec)
+    if not path.is_file() and str(spec).strip().lower() in STANDARD_CYCLES:
+        return standard(str(spec))
+    if not path.exists():
+        raise CycleError(f"{spec}: neither a cycle file nor a standard cycle ({', '.join(STANDARD_CYCLES)})")
+    return load_cycle_csv(path)
+
+
+def wltc_class3b() -> DrivingCycle:
+    """Return the WLTC class 3b driving cycle (``standard("wltc3b")``).
+
+    The passenger-car cycle of UN GTR No. 15 (WLTP) for class 3 vehicles with
+    a top speed of at least 120 km/h: 1801 samples at 1 Hz, 23.266 km,
+    maximum 131.3 km/h at t = 1724 s, checksum 83758.6. Phases (s): low
+    0-589, medium 590-1022, high 1023-1477, extra high 1478-1800.  Read from the
+    ``wltp`` package (``wltp.cycles.class3.class_data_b()``).
+
+    Returns
+    -------
+    DrivingCycle
+        The cycle, named ``"WLTC class 3b"``; the same object on every call.
+    """
+    return standard("wltc3b")

@@ -1,10 +1,10 @@
 """``emr reproduce``: rerun the studies of the reference papers.
 
-* ``emr reproduce fchev [--out DIR] [--cycle FILE] [--t-end S] [--dt S] [--method M]
+* ``emr reproduce fchev [--out DIR] [--cycle NAME|FILE] [--t-end S] [--dt S] [--method M]
   [--set KEY=VALUE ...]`` — the fuel-cell hybrid car, both speed controllers
   (`models.fchev.cli`); ``--set`` changes a plant parameter (``sc.C_0=100``,
   ``vehicle.mass=1400``) or a strategy setting (``ems.k_v_sc=0``);
-* ``emr reproduce truck --cycle FILE [--set gross_mass=16000 ...]`` — the fuel-cell
+* ``emr reproduce truck --cycle NAME|FILE [--set gross_mass=16000 ...]`` — the fuel-cell
   articulated truck (`models.truck.cli`); ``--set`` changes a field of its `TruckSpec`.
 
 ``--params FILE`` (TOML or JSON) gives the same settings from a file, checked the same way;
@@ -31,7 +31,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = "Reproduce the simulations of a reference paper."
     parser.add_argument("study", choices=sorted(STUDIES), help="which paper's study to run")
     parser.add_argument("--out", default=None, help="directory for figures and summary.json")
-    parser.add_argument("--cycle", default=None, help="driving cycle CSV (time_s,speed_kmh)")
+    parser.add_argument("--cycle", default=None, metavar="NAME|FILE",
+                        help="a standard cycle (emr cycles lists them: udds, us06, nedc, ...) or a driving "
+                             "cycle CSV (time_s,speed_kmh); fchev: WLTC 3b by default")
     parser.add_argument("--t-end", type=float, default=None, help="stop after this many seconds")
     parser.add_argument("--dt", type=float, default=None, help="fixed step [s]")
     parser.add_argument("--method", default=None, help="fixed-step method: euler or rk4")

@@ -33,7 +33,7 @@ import numpy as np
 
 from emr.errors import EMRError
 
-from .cycles import CycleError, DrivingCycle, load_cycle_csv
+from .cycles import STANDARD_CYCLES, CycleError, DrivingCycle, cycle_from
 
 
 @dataclass(frozen=True)
@@ -203,19 +203,23 @@ def load_cycle_option(path, default: Callable[[], DrivingCycle] | None = None,
                       option: str = "--cycle") -> DrivingCycle:
     """The driving cycle named on the command line, else ``default()``.
 
+    ``path`` is a CSV file or the name of a standard cycle (``udds``, ``wltc3b``, ...:
+    `models.cycles.standard`); an existing file wins over a name.
+
     Raises
     ------
     EMRError
-        No file given and no default, or the file cannot be read (the message names the
-        option and the file).
+        No cycle given and no default, or neither a file nor a standard cycle, or the file
+        cannot be read (the message names the option and the file).
     """
     if not path:
         if default is not None:
             return default()
         raise EMRError(f"no driving cycle given: pass {option} FILE, a 'time_s,speed_kmh' CSV (the C-WTVC table "
-                       "is not distributed with the project)")
+                       f"is not distributed with the project), or {option} NAME, one of "
+                       f"{', '.join(STANDARD_CYCLES)}")
     try:
-        return load_cycle_csv(path)
+        return cycle_from(path)
     except CycleError as exc:
         raise EMRError(f"{option} {path}: {exc}") from None
 

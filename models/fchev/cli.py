@@ -1,6 +1,6 @@
 """``emr reproduce fchev``: the FCHEV study of section 4 on the command line.
 
-``emr reproduce fchev [--out DIR] [--cycle FILE] [--t-end S] [--dt S] [--method M]
+``emr reproduce fchev [--out DIR] [--cycle NAME|FILE] [--t-end S] [--dt S] [--method M]
 [--set KEY=VALUE ...]`` runs both speed controllers (`models.fchev.study.run_study`),
 prints the table of the paper's claims, and writes the figures and ``summary.json``
 into ``--out`` (``results/fchev`` by default).  ``--set`` changes a plant parameter

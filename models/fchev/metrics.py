@@ -49,7 +49,12 @@ def tolerance_band(cycle: DrivingCycle, t: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def speed_metrics(res, cycle: DrivingCycle) -> dict:
-    """Speed tracking figures of one run: RMS and largest error, tolerance violations."""
+    """Speed tracking figures of one run: RMS and largest error, tolerance violations.
+
+    ``tracking_margin_kmh`` is the smallest distance of the speed to the edge of the
+    tolerance band, :math:`\\min_t \\min(v - v_{lo}, v_{hi} - v)`: 2 km/h at most (a perfect
+    follower on a steady stretch), negative when the speed left the band.
+    """
     t = res.t
     v = res["chassis.v"] * 3.6
     v_ref = np.interp(t, cycle.time_s, cycle.speed_kmh)
@@ -57,7 +62,10 @@ def speed_metrics(res, cycle: DrivingCycle) -> dict:
     lo, hi = tolerance_band(cycle, t)
     out = (v < lo - 1e-9) | (v > hi + 1e-9)
     first = float(t[np.argmax(out)]) if out.any() else None
+    # how close the speed came to the band's edge: negative once it left the band
+    margin = float(np.min(np.minimum(v - lo, hi - v)))
     return {"speed_rmse_kmh": float(np.sqrt(np.mean(err ** 2))),
+            "tracking_margin_kmh": margin,
             "speed_max_error_kmh": float(np.max(np.abs(err))),
             "tracking_lost": bool(out.any()),
             "tracking_lost_at_s": first,

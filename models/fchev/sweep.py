@@ -25,7 +25,7 @@ import numpy as np
 
 from emr import Graph
 
-from ..cycles import load_cycle_csv, wltc_class3b
+from ..cycles import cycle_from, wltc_class3b
 from .control import closed_loop
 
 #: Step, method and log interval of the study (the paper's step, as `models.fchev.study`).
@@ -61,13 +61,14 @@ METRICS = {"hydrogen_g": hydrogen_g, "soc_swing_bat": soc_swing_bat, "speed_rmse
 
 
 def cycle_inputs(cycle) -> dict:
-    """Inputs and end time of the closed loop for a driving cycle (a `DrivingCycle` or a CSV path).
+    """Inputs and end time of the closed loop for a driving cycle (a `DrivingCycle`, a CSV path or
+    the name of a standard cycle, `models.cycles.standard`).
 
     The speed reference and its rate are what the inversion derived from the cycle
     (`inversion.Control.inputs`); nothing else of the loop depends on the cycle.
     """
     if not hasattr(cycle, "speed_ms"):
-        cycle = load_cycle_csv(cycle)
+        cycle = cycle_from(cycle)
     control, _ = closed_loop("smc", cycle)
     return {"inputs": dict(control.inputs), "t_end": _end(cycle)}
 
@@ -81,7 +82,7 @@ def closed_loop_graph(controller: str = "smc", t_end: float | None = None) -> Gr
 
     ``meta`` holds ``inputs`` (the speed reference and its rate), ``t_end``, ``dt``,
     ``method``, ``log_dt``, ``metrics`` (`METRICS`) and ``load_cycle`` (`cycle_inputs`,
-    read by ``emr sweep --cycle FILE``).
+    read by ``emr sweep --cycle NAME|FILE``).
 
     Parameters
     ----------

@@ -21,7 +21,8 @@ HELP = "run the articulated truck over a cycle with trailer hook/unhook events"
 def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``emr drop-and-pull``."""
     parser.description = "Run the fuel-cell articulated truck with trailer hook/unhook events."
-    parser.add_argument("--cycle", default=None, help="driving cycle CSV (time_s,speed_kmh), required")
+    parser.add_argument("--cycle", default=None, metavar="NAME|FILE",
+                        help="driving cycle: a CSV (time_s,speed_kmh) or a standard cycle (emr cycles), required")
     parser.add_argument("--event", action="append", default=None, metavar="ACTION@TIME[:mass=KG][:soc=X][:battery=no]",
                         help="trailer event, repeatable, in time order (e.g. unhook@740, hook@1170:soc=0.8)")
     parser.add_argument("--t-end", type=float, default=None, help="end of the run [s] (end of the cycle)")

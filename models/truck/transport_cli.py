@@ -21,7 +21,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``emr transport``."""
     parser.description = "Drive fuel-cell articulated tractors along a drop-and-pull route for a day."
     parser.add_argument("--route", required=True, help="built-in route (fig3) or a .toml / .json route file")
-    parser.add_argument("--cycle", default=None, help="C-WTVC CSV (time_s,speed_kmh) for the legs that follow it")
+    parser.add_argument("--cycle", default=None, metavar="NAME|FILE",
+                        help="C-WTVC CSV (time_s,speed_kmh), or a standard cycle (emr cycles), for the legs "
+                             "that follow it")
     parser.add_argument("--out", default="results/transport", help="output directory")
     parser.add_argument("--tractors", type=int, default=1, help="fleet size sharing the trailer pools")
     parser.add_argument("--headway-min", type=float, default=20.0, help="minutes between departures")
