@@ -615,7 +615,6 @@ def _entries() -> dict[str, StandardCycle]:
 STANDARD_CYCLES: dict[str, StandardCycle] = _entries()
 
 
-@functools.lru_cache(maxsize=None)
 def standard(name: str) -> DrivingCycle:
     """Return a standard driving cycle by its short name.
 
@@ -637,11 +636,15 @@ def standard(name: str) -> DrivingCycle:
         If the name is not in the library (the message lists the names).
     """
     key = str(name).strip().lower()
-    entry = STANDARD_CYCLES.get(key)
-    if entry is None:
+    if key not in STANDARD_CYCLES:
         raise CycleError(f"no standard cycle {name!r}: the library has {', '.join(STANDARD_CYCLES)} "
                          "(another cycle is read from a CSV file)")
-    return entry.build()
+    return _built(key)
+
+
+@functools.lru_cache(maxsize=None)
+def _built(key: str) -> DrivingCycle:
+    return STANDARD_CYCLES[key].build()
 
 
 def cycle_from(spec: str | os.PathLike[str]) -> DrivingCycle:
@@ -660,7 +663,7 @@ def cycle_from(spec: str | os.PathLike[str]) -> DrivingCycle:
     if not path.is_file() and str(spec).strip().lower() in STANDARD_CYCLES:
         return standard(str(spec))
     if not path.exists():
-        raise CycleError(f"{spec}: neither a cycle file nor a standard cycle ({', '.join(STANDARD_CYCLES)})")
+        raise CycleError(f"cycle file not found: {spec}, nor is it a standard cycle ({', '.join(STANDARD_CYCLES)})")
     return load_cycle_csv(path)
 
 
