@@ -488,9 +488,10 @@ class StandardCycle:
 
 def _wltc_speeds(module: str, function: str) -> tuple[list[float], tuple]:
     """Speeds [km/h] at 1 Hz and phases of a WLTC class in ``wltp``, checked against its checksum."""
-    from importlib import import_module
+    # imported on first use: the tables are large literals, of no use to a run without them
+    from wltp.cycles import class1, class2, class3
 
-    data = getattr(import_module(f"wltp.cycles.{module}"), function)()
+    data = getattr({"class1": class1, "class2": class2, "class3": class3}[module], function)()
     speeds = [float(v) for v in data["cycle"]]
     total = math.fsum(speeds)
     # the checksum is GTR 15's (sum of the 1 Hz speeds); a changed upstream table fails here
