@@ -140,10 +140,18 @@ def test_cycle_option_takes_a_name_or_a_file(tmp_path, monkeypatch):
         load_cycle_option(None)
 
 
-def test_the_fchev_sweep_reader_takes_a_name():
-    from models.fchev.sweep import cycle_inputs
+def test_the_fchev_sweep_reader_takes_a_name(monkeypatch):
+    from models.fchev import sweep
 
-    assert cycle_inputs("sc03")["t_end"] == pytest.approx(596.0)
+    seen = []
+
+    class Control:
+        inputs = {"v_ref": "table"}
+
+    # the derivation itself is tested with the FCHEV; here only which cycle reaches it
+    monkeypatch.setattr(sweep, "closed_loop", lambda controller, cycle: (seen.append(cycle), (Control(), None))[1])
+    assert sweep.cycle_inputs("sc03") == {"inputs": {"v_ref": "table"}, "t_end": pytest.approx(596.0)}
+    assert seen == [standard("sc03")]
 
 
 def test_emr_cycles_lists_every_cycle(capsys):
@@ -173,3 +181,20 @@ def test_a_file_still_loads_as_before(tmp_path):
     path.write_text("time_s,speed_mph\n0,0\n10,10\n")
     assert cycle_from(path).speed_kmh[-1] == pytest.approx(16.09344)
     assert load_cycle_csv(path).name == "c"
+
+
+def test_emr_sweep_hands_a_name_to_the_models_reader(tmp_path):
+    from emr.sweep_cli import read_inputs
+
+    class Model:
+        meta = {"load_cycle": lambda spec: {"inputs": {}, "t_end": 1.0, "spec": spec}}
+
+    class Plain:
+        meta = {}
+
+    assert read_inputs(Model(), "us06")["spec"] == "us06"
+    path = tmp_path / "c.csv"
+    path.write_text("time_s,speed_kmh\n0,0\n1,1\n")
+    assert read_inputs(Model(), str(path))["spec"] == path
+    with pytest.raises(EMRError, match="--cycle 'us06': no such file"):
+        read_inputs(Plain(), "us06")

@@ -34,17 +34,15 @@ def test_reproduce_takes_a_standard_cycle_by_name(tmp_path, capsys):
     assert "tracking lost at t = 13.9" in capsys.readouterr().err
 
 
-def test_us06_first_acceleration_is_beyond_the_drive():
-    # 22 to 33 km/h in one second (~3 m/s²): the traction force saturates at 3547 N
+def test_short_windows_us06_lost_nedc_followed():
+    # the default test: one compile of the SMC loop (about 10 s on an idle machine), two short runs.
+    # US06 goes from 22 to 33 km/h in one second (~3 m/s²): the traction force saturates at 3547 N
     _, summary, _ = run_study(standard("us06").truncated(16.0), controllers=("smc",))
     smc = summary["controllers"]["smc"]
     assert smc["tracking_lost"] and smc["tracking_lost_at_s"] == pytest.approx(13.9, abs=0.2)
     assert smc["tracking_margin_kmh"] < 0.0 and smc["time_outside_tolerance_s"] < 0.5
-
-
-def test_the_nedc_start_is_followed():
-    cycle = standard("nedc").truncated(60.0)
-    _, summary, _ = run_study(cycle, controllers=("smc",))
+    # the NEDC's first minute (1.04 m/s² at most) is followed well inside the band
+    _, summary, _ = run_study(standard("nedc").truncated(60.0), controllers=("smc",))
     smc = summary["controllers"]["smc"]
     assert not smc["tracking_lost"] and smc["speed_rmse_kmh"] < 0.05
     assert 1.9 < smc["tracking_margin_kmh"] <= 2.0
