@@ -32,6 +32,7 @@ import csv
 import functools
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -483,7 +484,7 @@ class StandardCycle:
     title: str
     source: str
     licence: str
-    build: object
+    build: Callable[[], DrivingCycle]
 
 
 def _wltc_speeds(module: str, function: str) -> tuple[list[float], tuple]:
