@@ -34,6 +34,7 @@ def test_reproduce_takes_a_standard_cycle_by_name(tmp_path, capsys):
     assert "tracking lost at t = 13.9" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # compiles the closed FCHEV loop (10-30 s): the default suite has no other such test
 def test_short_windows_us06_lost_nedc_followed():
     # the default test: one compile of the SMC loop (about 10 s on an idle machine), two short runs.
     # US06 goes from 22 to 33 km/h in one second (~3 m/s²): the traction force saturates at 3547 N
