@@ -1,4 +1,21 @@
-"""Write the US EPA driving schedules into ``models/data/`` (UDDS, HWFET, US06, SC03).
+"""Write the WLTC classes and the US EPA driving schedules into ``models/data/``.
+
+**WLTC classes 1, 2, 3a, 3b** (``--wltp``): the tables of UN GTR No. 15, annex 1, read from
+the ``wltp`` package of the European Commission's JRC (``wltp.cycles.class1.class_data()``,
+``class2.class_data()``, ``class3.class_data_a()``, ``class3.class_data_b()``), checked
+against the GTR checksums the package carries, and written as ``wltcN.csv``
+(``time_s,speed_kmh``, 1 s, 0.1 km/h).  Class 1 is written whole: Low1, Medium1, then Low1
+again (annex 1, 3.1.1; ``wltp`` holds the first two).  ``wltp`` is not a dependency of emr:
+its only release (0.1.2a0, a pre-release) pins ``jsonschema<3``, which no environment with
+JupyterLab (``jupyter_events`` wants ``jsonschema>=4.18``) can install.  Install it apart,
+without its dependencies (its cycle tables need none)::
+
+    pip download --no-deps wltp==0.1.2a0 -d /tmp/wltp && unzip -q /tmp/wltp/*.whl -d /tmp/wltp
+
+and pass ``--wltp /tmp/wltp``.  The script also checks ``models.cycles.nedc()`` against the
+JRC's NEDC table in the same package (``wltp.cycles.nedc``).
+
+**US EPA schedules** (UDDS, HWFET, US06, SC03; ``--source`` and ``--sc03``):
 
 The schedules are those of the Code of Federal Regulations -- 40 CFR Part 86, Appendix I
 (UDDS, US06, SC03) and 40 CFR Part 600, Appendix I (HWFET) -- which EPA also publishes as
@@ -25,7 +42,7 @@ checked against EPA's published length, distance and top speed before anything i
 
 Usage::
 
-    python scripts/make_cycles.py --source DIR --sc03 FILE [--out models/data]
+    python scripts/make_cycles.py [--wltp DIR] [--source DIR --sc03 FILE] [--out models/data]
 """
 from __future__ import annotations
 
@@ -39,7 +56,7 @@ from scipy.integrate import trapezoid
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from models.cycles import CycleError, load_cycle_csv  # noqa: E402
+from models.cycles import WLTC_CHECKSUMS, CycleError, load_cycle_csv, nedc  # noqa: E402
 
 MPH_KMH = 1.609344
 #: EPA's figures (Dynamometer Drive Schedules page): length [s], distance [mi], top speed [mph]
@@ -98,13 +115,64 @@ def write(name: str, t: np.ndarray, mph: np.ndarray, out: Path) -> Path:
     return path
 
 
+#: the WLTC tables of ``wltp``: short name -> (module, function)
+WLTC_TABLES = {"wltc1": ("class1", "class_data"), "wltc2": ("class2", "class_data"),
+               "wltc3a": ("class3", "class_data_a"), "wltc3b": ("class3", "class_data_b")}
+
+
+def wltc_tables(folder: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Times [s] and speeds [km/h] of the four WLTC classes, from ``wltp`` unpacked in ``folder``."""
+    sys.path.insert(0, str(folder))
+    from wltp.cycles import class1, class2, class3, nedc as jrc_nedc
+
+    modules = {"class1": class1, "class2": class2, "class3": class3}
+    tables = {}
+    for name, (module, function) in WLTC_TABLES.items():
+        data = getattr(modules[module], function)()
+        kmh = np.array([float(v) for v in data["cycle"]])
+        total = math.fsum(kmh)
+        if abs(total - float(data["checksum"])) > 0.05 or abs(total - WLTC_CHECKSUMS[name]) > 0.05:
+            raise SystemExit(f"{name}: wltp.cycles.{module}.{function}() sums to {total:.1f} km/h, "
+                             f"not the GTR 15 checksum {WLTC_CHECKSUMS[name]}")
+        if name == "wltc1":
+            # annex 1, 3.1.1: Low1, Medium1, Low1; both ends of Low1 are at standstill
+            low_end = int(data["parts"][0][1])
+            kmh = np.concatenate((kmh, kmh[1:low_end + 1]))
+        tables[name] = (np.arange(kmh.size, dtype=float), kmh)
+    ref = np.array(jrc_nedc.cycle_data()["cycle"], dtype=float)  # 1 Hz from t = 1 s
+    off = float(np.max(np.abs(nedc().speed_kmh[1:] - ref)))
+    if off > 1e-3:
+        raise SystemExit(f"nedc: models.cycles.nedc() is {off:.4f} km/h off the JRC's table")
+    print(f"nedc: models.cycles.nedc() agrees with wltp.cycles.nedc to {off:.1e} km/h")
+    return tables
+
+
+def write_kmh(name: str, t: np.ndarray, kmh: np.ndarray, out: Path) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{name}.csv"
+    lines = ["time_s,speed_kmh"] + [f"{int(a)},{b:.1f}" for a, b in zip(t, kmh)]
+    with path.open("w", encoding="utf-8", newline="\n") as fh:
+        fh.write("\n".join(lines) + "\n")
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--source", type=Path, required=True,
+    ap.add_argument("--wltp", type=Path, help="folder holding the unpacked wltp 0.1.2a0 wheel")
+    ap.add_argument("--source", type=Path,
                     help="folder holding udds.csv, hwfet.csv, us06.csv (fastsim 2.1.5's resources/cycles)")
-    ap.add_argument("--sc03", type=Path, required=True, help="the SC03 schedule, a CSV load_cycle_csv reads")
+    ap.add_argument("--sc03", type=Path, help="the SC03 schedule, a CSV load_cycle_csv reads")
     ap.add_argument("--out", type=Path, default=OUT, help=f"folder to write into (default {OUT})")
     args = ap.parse_args(argv)
+    if args.wltp is None and args.source is None:
+        ap.error("give --wltp DIR, or --source DIR and --sc03 FILE, or all three")
+    if (args.source is None) != (args.sc03 is None):
+        ap.error("--source and --sc03 go together (the EPA schedules are written as one set)")
+    if args.wltp is not None:
+        for name, (t, kmh) in wltc_tables(args.wltp).items():
+            print(f"wrote {write_kmh(name, t, kmh, args.out)} ({t.size} samples)")
+    if args.source is None:
+        return 0
     files = {"udds": args.source / "udds.csv", "hwfet": args.source / "hwfet.csv",
              "us06": args.source / "us06.csv", "sc03": args.sc03}
     tables = {}

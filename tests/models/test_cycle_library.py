@@ -72,7 +72,7 @@ def test_wltc_3b_is_the_gtr_table():
 
 
 def test_wltc_checksums_are_gtr_15s():
-    # GTR 15 prints the sum of the 1 Hz speeds of every class; wltp carries them
+    # GTR 15 prints the sum of the 1 Hz speeds of every class (wltp carries them too)
     assert standard("wltc2").checksum == pytest.approx(81536.9, abs=0.05)
     assert standard("wltc3a").checksum == pytest.approx(83496.9, abs=0.05)
 
@@ -91,11 +91,7 @@ def test_nedc_is_the_regulation_table():
     for k in range(4):
         assert np.array_equal(c.speed_kmh[195 * k:195 * (k + 1) + 1], c.speed_kmh[0:196])
     assert sum(d for d, _ in ECE15_OPERATIONS) == 195 and sum(d for d, _ in EUDC_OPERATIONS) == 400
-    # the JRC's own NEDC table (wltp.cycles.nedc, 1 Hz from t = 1 s) agrees sample by sample
-    from wltp.cycles import nedc as jrc
-
-    ref = np.array(jrc.cycle_data()["cycle"], dtype=float)
-    assert np.max(np.abs(c.speed_kmh[1:] - ref)) < 1e-3
+    # (scripts/make_cycles.py --wltp also checks it against the JRC's table, wltp.cycles.nedc)
 
 
 def test_ftp75_is_udds_then_its_first_505_s():
@@ -173,7 +169,8 @@ def test_emr_cycles_lists_every_cycle(capsys):
 def test_emr_cycles_is_registered():
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert meta["project"]["entry-points"]["emr.commands"]["cycles"] == "models.cycles_cli"
-    assert any(d.startswith("wltp") for d in meta["project"]["dependencies"])
+    # wltp pins jsonschema<3 (no JupyterLab beside it): its tables are written into models/data
+    assert not any(d.startswith("wltp") for d in meta["project"]["dependencies"])
 
 
 def test_a_file_still_loads_as_before(tmp_path):
