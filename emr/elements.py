@@ -22,6 +22,18 @@ parameter tuple ``p`` and whose other arguments are local variable names.
   inverse whose names match no relation and argument is refused when the class is
   defined.
 
+Relations whose outputs share one computation are one function under a name of its own,
+decorated ``@emr.computes("a", "b", ...)``: it returns a tuple bound in that order to
+those variables (imposed port variables or internals), or to ``next_<z>`` updates of
+discrete states (`emr.relations`).  The variable graph has an edge from each argument
+to each output, and the compiled loop calls it once a step, its results unpacked.  A
+variable has one producer: a second relation claiming it is refused when the class is
+defined.  Derivatives and the audit's relations keep a relation each; an inverse of one
+output ``a`` of such a relation for argument ``x`` is declared ``inv__a__x(p, a, ...)``
+(the other arguments of the relation), and without one the inversion refuses the
+relation by name (it solves numerically only relations of one output).  A relation of
+several outputs takes no part in a reversed causal form (`emr.forms`).
+
 A conversion has no causality of its own: its *causal forms* (`emr.forms`) are the
 declared one, the one its inverses give (every port imposing what it received), and,
 with ``mirror = True``, the one whose ports swapped sides.  The graph gives each
@@ -59,6 +71,7 @@ from .kinds import GENERIC, check_kind_name
 from .forms import DEFAULT, Form, class_inverses, derive_forms, inverse_problems
 from .params import NoParams, Params, build_params
 from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
+from .relations import is_multi, outputs_of, producers
 
 RESERVED = ("p", "t")
 AUDIT_RELATIONS = ("loss", "stored", "supplied")
@@ -209,6 +222,18 @@ class Element:
         """Local argument names of relation ``rel`` (without ``p``)."""
         return _args(self.relations[rel])
 
+    def relation_outputs(self, rel: str) -> tuple[str, ...]:
+        """The keys relation ``rel`` computes: its `emr.computes` outputs, else ``(rel,)``."""
+        return outputs_of(rel, self.relations[rel])
+
+    def producer(self, key: str) -> tuple[str, int | None] | None:
+        """``(relation, position)`` computing ``key`` (a variable, ``next_<z>``, ``d_<x>``), or None.
+
+        The position is the index in the tuple of a relation of several outputs, None
+        for a relation of one.
+        """
+        return producers(self.relations)[0].get(key)
+
     def inverse(self, output: str, arg: str) -> Callable | None:
         """Closed-form inverse of relation ``output`` for argument ``arg`` in the current form."""
         return self._inverses.get((output, arg))
@@ -286,7 +311,7 @@ def _class_relations(cls) -> dict[str, Callable]:
             if fn is None:
                 continue
             if (attr in outputs or attr.startswith("d_") or attr.startswith("next_")
-                    or attr in AUDIT_RELATIONS or _is_declared_output(cls, attr)):
+                    or attr in AUDIT_RELATIONS or _is_declared_output(cls, attr) or is_multi(fn)):
                 rels[attr] = fn
     return rels
 
@@ -344,19 +369,27 @@ def _spec_problems(cname, kind, ports, states, inputs, internals, discrete, rela
         for local in table:
             if local in received:
                 problems.append(f"{table_name[:-1]} '{local}' clashes with a variable received on port '{received[local]}'")
-    # every computed variable has its relation
+    # every computed variable has its relation, and one only
+    produced, twice = producers(relations)
+    problems += twice
+    for rel, fn in relations.items():
+        if is_multi(fn):
+            problems += _output_problems(rel, outputs_of(rel, fn), imposed, states, internals, discrete)
+            if rel in names or rel.startswith(("d_", "next_", "inv__")) or rel in AUDIT_RELATIONS:
+                problems.append(f"relation '{rel}' of several outputs needs a name of its own: '{rel}' names a "
+                                "variable, a derivative, an update, an inverse or an audit relation")
     for local, pname in imposed.items():
-        if local not in states and local not in relations:
+        if local not in states and local not in produced:
             problems.append(f"variable '{local}' imposed on port '{pname}' has no relation (define a static "
                             f"function '{local}(p, ...)')")
     for local in internals:
-        if local not in relations:
+        if local not in produced:
             problems.append(f"internal '{local}' has no relation '{local}(p, ...)'")
     for st in states:
         if f"d_{st}" not in relations:
             problems.append(f"state '{st}' has no derivative 'd_{st}(p, ...)'")
     for z in discrete:
-        if f"next_{z}" not in relations:
+        if f"next_{z}" not in produced:
             problems.append(f"discrete state '{z}' has no update 'next_{z}(p, ...)'")
     for rel, fn in relations.items():
         try:
@@ -378,6 +411,24 @@ def _spec_problems(cname, kind, ports, states, inputs, internals, discrete, rela
             problems.append(f"update '{rel}' names no declared discrete state '{rel[5:]}'")
     problems += _kind_problems(kind, ports, states, discrete, imposed, control)
     return problems
+
+
+def _output_problems(rel, outputs, imposed, states, internals, discrete) -> list[str]:
+    # what a relation of several outputs may compute: the element's algebraic variables
+    # or the updates of its discrete states (emr.relations)
+    out = []
+    for key in outputs:
+        if key.startswith("next_"):
+            if key[5:] not in discrete:
+                out.append(f"relation '{rel}' computes '{key}', which updates no declared discrete state "
+                           f"'{key[5:]}'")
+        elif key in states:
+            out.append(f"relation '{rel}' computes '{key}', a state: a state is integrated from its derivative "
+                       f"'d_{key}'")
+        elif key not in imposed and key not in internals:
+            out.append(f"relation '{rel}' computes '{key}', which is neither a variable the element imposes on a "
+                       "port nor an internal")
+    return out
 
 
 def _kind_problems(kind, ports, states, discrete, imposed, control=False) -> list[str]:

@@ -43,6 +43,7 @@ from numba.extending import register_jitable
 from .cache import LRU, fingerprint
 from .errors import SharedElementError
 from .ports import EFFORT, FLOW, IN, OUT, Port
+from .relations import OUTPUTS, is_multi, outputs_of, producers
 
 DEFAULT = "default"
 REVERSED = "reversed"
@@ -168,7 +169,10 @@ def _mirrored(form: Form) -> Form | None:
     else:
         return None
     through = frozenset(_through(p) for p in form.ports.values())
-    rels = {k: _wrap(fn, through=through, negate_out=k in through) for k, fn in form.relations.items()}
+    # a relation of several outputs negates those of its outputs that are through variables
+    rels = {k: _wrap(fn, through=through, negate_out=(tuple(o in through for o in outputs_of(k, fn))
+                                                       if is_multi(fn) else k in through))
+            for k, fn in form.relations.items()}
     invs = {(y, x): _wrap(fn, through=through, negate_out=x in through) for (y, x), fn in form.inverses.items()}
     gain = None
     if form.tie_gain is not None:
@@ -213,9 +217,11 @@ def _jitable(fn, print_: str):
 def _wrap(fn, *, through=frozenset(), negate_out=False, first=None):
     """``fn`` with its through arguments negated, its output negated, ``first`` moved first.
 
-    The wrapper is plain Python calling ``fn`` as it is now (a copy, registered with
-    numba so that the compiled loop inlines both).  One wrapper per (function, its
-    fingerprint, change): a function whose code was replaced in place gets a new one.
+    ``negate_out`` is one flag, or for a relation of several outputs (`emr.computes`) a
+    flag per output.  The wrapper is plain Python calling ``fn`` as it is now (a copy,
+    registered with numba so that the compiled loop inlines both), and computes the
+    outputs ``fn`` declares.  One wrapper per (function, its fingerprint, change): a
+    function whose code was replaced in place gets a new one.
     """
     args = _args(fn)
     neg = [a for a in args if a in through]
@@ -223,6 +229,8 @@ def _wrap(fn, *, through=frozenset(), negate_out=False, first=None):
     if first is not None and first in order:
         order.remove(first)
         order.insert(0, first)
+    if isinstance(negate_out, tuple) and not any(negate_out):
+        negate_out = False
     if not neg and not negate_out and order == args:
         return fn
     print_ = fingerprint(fn)
@@ -231,13 +239,19 @@ def _wrap(fn, *, through=frozenset(), negate_out=False, first=None):
     if known is not None:
         return known
     call = ", ".join(["p"] + [f"-{a}" if a in neg else a for a in args])
-    body = f"-_f({call})" if negate_out else f"_f({call})"
+    if isinstance(negate_out, tuple):
+        parts = ", ".join(f"-_r[{k}]" if flag else f"_r[{k}]" for k, flag in enumerate(negate_out))
+        body = f"_r = _f({call})\n    return ({parts},)"
+    else:
+        body = "return " + (f"-_f({call})" if negate_out else f"_f({call})")
     name = getattr(fn, "__name__", "relation")
-    src = f"def {name}({', '.join(['p'] + order)}):\n    return {body}\n"
+    src = f"def {name}({', '.join(['p'] + order)}):\n    {body}\n"
     ns: dict = {"_f": _jitable(fn, print_)}
     exec(compile(src, f"<emr form of {name}>", "exec"), ns)
     wrapped = ns[name]
     wrapped.__doc__ = fn.__doc__
+    if is_multi(fn):
+        setattr(wrapped, OUTPUTS, getattr(fn, OUTPUTS))
     _WRAP_CACHE[key] = wrapped
     return wrapped
 
@@ -265,13 +279,18 @@ def inverse_problems(relations, inverses) -> list[str]:
         if not arg:
             out.append(f"inverse '{name}' must be named inv__<output>__<argument>")
             continue
-        if output not in relations or output.startswith(("d_", "next_")) or output in AUDIT:
-            known = ", ".join(r for r in relations if not r.startswith(("d_", "next_")) and r not in AUDIT)
+        # the output of a relation of one, or one of the outputs of a relation of several
+        produced = producers(relations)[0]
+        owner = produced.get(output, (None,))[0]
+        if owner is None or output.startswith(("d_", "next_")) or output in AUDIT:
+            known = ", ".join(k for k in produced if not k.startswith(("d_", "next_")) and k not in AUDIT)
             out.append(f"inverse '{name}' inverts no relation '{output}' (relations: {known or 'none'})")
             continue
-        rel_args = _args(relations[output])
+        rel = owner
+        rel_args = _args(relations[rel])
         if arg not in rel_args:
-            out.append(f"inverse '{name}': relation '{output}' has no argument '{arg}' "
+            what = f"relation '{output}'" if rel == output else f"relation '{rel}' (computing '{output}')"
+            out.append(f"inverse '{name}': {what} has no argument '{arg}' "
                        f"(arguments: {', '.join(rel_args) or 'none'})")
             continue
         try:
@@ -287,7 +306,7 @@ def inverse_problems(relations, inverses) -> list[str]:
         if stray:
             out.append(f"inverse '{name}' reads {', '.join(map(repr, stray))}, which "
                        f"{'is no other argument' if len(stray) == 1 else 'are no other arguments'} "
-                       f"of relation '{output}'")
+                       f"of relation '{rel}'")
     return out
 
 

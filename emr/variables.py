@@ -5,7 +5,9 @@ A variable an element receives on a link is an alias of the one the other side
 imposes; an input fed by a signal is an alias of the variable it reads.  The
 relations of the elements become edges ``argument → output`` of a networkx
 ``DiGraph`` whose nodes are canonical names; a state's derivative is the node
-``d:element.state`` and a discrete update ``next:element.z``.  States, inputs,
+``d:element.state`` and a discrete update ``next:element.z``; a relation of several
+outputs (`emr.computes`) is an edge from each of its arguments to each of its outputs,
+and each output's `VarInfo` names the relation and its position in the result.  States, inputs,
 discrete states and time are roots: integration (or sampling) breaks every cycle
 through them, so a cycle left among algebraic nodes is an algebraic loop.
 
@@ -25,6 +27,7 @@ import networkx as nx
 from .elements import AUDIT_RELATIONS
 from .forms import resolve
 from .ports import EFFORT, Var
+from .relations import producers
 
 STATE = "state"
 ALGEBRAIC = "algebraic"
@@ -53,6 +56,9 @@ class VarInfo:
     description: str = ""
     relation: str | None = None  # name of the element relation that computes it
     args: list[str] = field(default_factory=list)  # canonical names of that relation's inputs
+    #: index of the variable in the tuple of a relation of several outputs (`emr.computes`);
+    #: None for a relation of one
+    position: int | None = None
 
 
 class VariableGraph:
@@ -94,23 +100,24 @@ class VariableGraph:
         for el in self.graph.elements.values():
             declared = el.variables()
             imposed = {port.imposed for port in el.ports.values()}
+            produced = producers(el.relations)[0]
             for local in el.states:
                 self._add(el, local, STATE, declared[local])
             for local in el.discrete:
-                self._add(el, local, DISCRETE, declared[local], relation=f"next_{local}")
+                self._add(el, local, DISCRETE, declared[local], *produced.get(f"next_{local}", (None, None)))
             for local in el.inputs:
                 self._add(el, local, INPUT, declared[local])
             for local in list(el.internals) + sorted(imposed - set(el.states)):
-                self._add(el, local, ALGEBRAIC, declared[local], relation=local if local in el.relations else None)
+                self._add(el, local, ALGEBRAIC, declared[local], *produced.get(local, (None, None)))
             for rel in AUDIT_RELATIONS:
                 # a variable of the element's own of that name keeps it (it is not its audit)
                 if rel in el.relations and rel not in declared:
                     var = AUDIT_VARS[rel]
                     self._add(el, rel, AUDIT, Var(var.unit, var.description.format(name=el.name)), relation=rel)
 
-    def _add(self, el, local, role, var, relation=None):
+    def _add(self, el, local, role, var, relation=None, position=None):
         q = f"{el.name}.{local}"
-        self.vars[q] = VarInfo(q, el.name, local, role, var.unit, var.description, relation)
+        self.vars[q] = VarInfo(q, el.name, local, role, var.unit, var.description, relation, position=position)
         self.alias[q] = q
 
     # received variables alias the imposed ones across links; fed inputs alias their source
@@ -166,19 +173,21 @@ class VariableGraph:
                 for a in args:
                     for local in el.groups.get(a, (a,)):
                         srcs.append("t" if local == "t" else self.alias.get(f"{el.name}.{local}", f"{el.name}.{local}"))
-                if rel.startswith("d_"):
-                    node = f"d:{el.name}.{rel[2:]}"
-                elif rel.startswith("next_"):
-                    node = f"next:{el.name}.{rel[5:]}"
-                elif rel.startswith("inv__"):
+                if rel.startswith("inv__"):
                     continue
-                else:
-                    node = f"{el.name}.{rel}"
-                    if node in self.vars:
-                        self.vars[node].args = srcs
-                dag.add_node(node)
-                for s in srcs:
-                    dag.add_edge(s, node, element=el.name, relation=rel)
+                # a relation of several outputs is an edge from each argument to each output
+                for key in el.relation_outputs(rel):
+                    if key.startswith("d_"):
+                        node = f"d:{el.name}.{key[2:]}"
+                    elif key.startswith("next_"):
+                        node = f"next:{el.name}.{key[5:]}"
+                    else:
+                        node = f"{el.name}.{key}"
+                        if node in self.vars:
+                            self.vars[node].args = srcs
+                    dag.add_node(node)
+                    for s in srcs:
+                        dag.add_edge(s, node, element=el.name, relation=rel)
 
     # --- queries used by check, compile and inversion ----------------------------------
     def algebraic(self) -> list[str]:

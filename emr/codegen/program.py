@@ -148,6 +148,15 @@ class _Builder:
                 args.append(self.ref(self.vg.alias[f"{el.name}.{a}"]))
         return Call(gname, tuple(args))
 
+    def multi(self, el, rel: str, target) -> Assign:
+        """One call of relation ``rel`` of several outputs, bound to ``target(q)`` of each output ``q``."""
+        keys = el.relation_outputs(rel)
+        qs = [f"{el.name}.{k[5:] if k.startswith('next_') else k}" for k in keys]
+        units = [self.vg.vars[q].unit if q in self.vg.vars else "-" for q in qs]
+        return Assign(tuple(Name(target(q)) for q in qs), self.call(el, rel),
+                      f"{el.name}.{rel} gives " + ", ".join(
+                          f"{'next ' if k.startswith('next_') else ''}{q} [{u}]" for k, q, u in zip(keys, qs, units)))
+
     def unpack(self, ks) -> list:
         return [assign(f"p{k}", item(PARAMS.name, k)) for k in ks]
 
@@ -180,10 +189,19 @@ class _Builder:
         # a relation of the parameters alone is a constant of the run: the loop computes
         # it once, before its first step
         consts, algebraic, const_ps = [], [], set()
+        done = set()
         for q in self.order:
             info = vg.vars[q]
             el = graph.elements[info.element]
-            stmt = assign(f"v_{lay.value_index(q)}", self.call(el, info.relation), self.note(q))
+            if info.position is None:
+                stmt = assign(f"v_{lay.value_index(q)}", self.call(el, info.relation), self.note(q))
+            elif (el.name, info.relation) in done:
+                continue
+            else:
+                # a relation of several outputs: one call where its first output falls in
+                # the causal order (every output reads the same arguments), bound to all
+                done.add((el.name, info.relation))
+                stmt = self.multi(el, info.relation, lambda q: f"v_{lay.value_index(q)}")
             if el.relation_args(info.relation):
                 algebraic.append(stmt)
             else:
@@ -227,9 +245,17 @@ class _Builder:
         for b, (bname, _) in enumerate(self.layout.discrete_blocks):
             el = self.graph.elements[bname]
             zs = [q for q in self.discretes if self.vg.vars[q].element == bname]
-            # every next value is computed before any is stored: they read the old ones
-            body = [assign(f"z{j}", self.call(el, "next_" + self.vg.vars[q].local), self.note(q, "next "))
-                    for j, q in enumerate(zs)]
+            # every next value is computed before any is stored: they read the old ones; a
+            # relation of several updates is one call, where its first update falls
+            slot = {q: f"z{j}" for j, q in enumerate(zs)}
+            body, done = [], set()
+            for j, q in enumerate(zs):
+                info = self.vg.vars[q]
+                if info.position is None:
+                    body.append(assign(f"z{j}", self.call(el, "next_" + info.local), self.note(q, "next ")))
+                elif info.relation not in done:
+                    done.add(info.relation)
+                    body.append(self.multi(el, info.relation, slot.__getitem__))
             body += [assign(item("v", self.layout.value_index(q)), f"z{j}") for j, q in enumerate(zs)]
             out.append(If(due(b), body))
         return out
