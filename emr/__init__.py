@@ -18,6 +18,7 @@ from .ports import EFFORT, FLOW, IN, OUT, Port, PortRef, Var
 from . import modelfile, registry
 from .cache import clear_memory as clear_caches
 from .registry import register
+from .relations import computes
 from .results import EnergyAudit, Result
 from .saturation import SaturationWarning
 from .stability import StepWarning
@@ -33,5 +34,5 @@ __all__ = [
     "EFFORT", "FLOW", "IN", "OUT", "EMRError", "CausalityError", "CompileError", "DefinitionError",
     "InputError", "LinkError", "ModelLoadError", "ParameterError", "SharedElementError", "SimulationError", "ToolNotFoundError",
     "modelfile", "registry", "register", "Case", "Study", "StudyError", "Result", "EnergyAudit", "StepWarning",
-    "clear_caches",
+    "clear_caches", "computes",
 ]

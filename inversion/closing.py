@@ -120,8 +120,9 @@ def settle_holds(closed, obj_source, start, initial):
     every variable of the closed loop at t = 0 (a reference given only at run time taken
     at its objective's initial value, the loop at rest).
     """
+    # a hold returns what it reads: a relation of one output (one of several is no hold)
     held = [(el, z) for el in closed.elements.values() for z in el.discrete
-            if isinstance(el, ControlBlock) and el.settled_holds]
+            if isinstance(el, ControlBlock) and el.settled_holds and f"next_{z}" in el.relations]
     # the sample times do not matter for one evaluation: a step that divides them all
     with warnings.catch_warnings():
         # one evaluation at t = 0, no run: the step's stability is no concern here

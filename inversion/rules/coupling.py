@@ -33,7 +33,7 @@ from ..kinds import DISTRIBUTION_KIND, WEIGHTING_KIND
 from ..strategy import RATIO, REFERENCE, WEIGHT, stray_note
 from .ranges import bounds, clip, limit_note, offer_range, take_range
 from .reading import wire
-from .relations import group_of
+from .relations import group_of, one_output
 
 
 def branches(el, rel, vg, preds) -> tuple[str | None, list[tuple[str, str]]] | None:
@@ -219,6 +219,7 @@ def linear_coefficients(el, rel, group) -> list[float]:
                              "it cannot be distributed")
     if "t" in args:
         raise InversionError(f"coupling '{el.name}': relation '{rel}' reads the time; it cannot be distributed")
+    one_output(el, rel, f"coupling '{el.name}'")
     fn = el.relations[rel]
     p_el = el.params.as_tuple()
     n = len(el.groups[group]) if group is not None else len(args)

@@ -4,7 +4,10 @@ For ``y = f(a, w)`` met on a tuning path from ``a`` (upstream) to ``y``, the blo
 computes :math:`a_{ref} = f^{-1}(y_{ref};\\ w)`, the other arguments measured (an
 inversion cannot drop them), limited to the range given for ``a``.  The inverse is the
 element's declared ``inv__<y>__<a>(p, y, …)`` when it has one, else the relation is
-solved in the generated code (`inversion.rules.solve`).
+solved in the generated code (`inversion.rules.solve`).  ``y`` may be one output of a
+relation of several (`emr.computes`): its inverse is declared under the output's name
+(``inv__T_out__T_in`` of a relation ``transmit`` computing ``T_out`` and ``omega_in``),
+and without one the rule refuses the relation by name.
 """
 from __future__ import annotations
 
@@ -24,7 +27,7 @@ from ..errors import InversionError
 from ..kinds import DIRECT_KIND
 from .ranges import bounds, clip, declare_limited, finite_guard, limit_note, offer_range, take_range
 from .reading import wire
-from .relations import call_expr, inverse_args, rel_args, var_local
+from .relations import call_expr, inverse_args, picked, rel_args, var_local
 from .solve import solver_source
 
 #: Element kinds whose relations a direct inversion may solve.
@@ -84,7 +87,16 @@ def direct(d, asm, y, preds, el) -> None:
     lo, hi = d.limit(a)
     spec.params["lo"] = (lo, "lower limit of the output")
     spec.params["hi"] = (hi, "upper limit of the output")
-    inv = el.inverse(rel, la)
+    # the inverse is named after the output: the relation's own name for one of one output
+    out_name = info.local
+    inv = el.inverse(out_name, la)
+    if inv is None and info.position is not None:
+        others = ", ".join(n for n, _ in args if n != la)
+        raise InversionError(f"{owner}: relation '{rel}' of element '{el.name}' ({type(el).__name__}) computes "
+                             f"several outputs ({', '.join(el.relation_outputs(rel))}) and declares no inverse "
+                             f"of '{info.local}' for '{la}': declare inv__{info.local}__{la}(p, {info.local}"
+                             f"{', ' + others if others else ''}) (a relation of several outputs is not solved "
+                             "numerically)")
     out_local = f"{var_local(a)}_ref"
     unit_a = vg.vars[a].unit if a in vg.vars else "-"
     carried = take_range(asm, spec, a, unit_a)
@@ -94,13 +106,13 @@ def direct(d, asm, y, preds, el) -> None:
     if inv is not None:
         method = "closed-form"
         names = inverse_args(inv)
-        if not names or names[0] != rel:
-            raise InversionError(f"element '{el.name}': inverse inv__{rel}__{la} must take (p, {rel}, …), "
+        if not names or names[0] != out_name:
+            raise InversionError(f"element '{el.name}': inverse inv__{out_name}__{la} must take (p, {out_name}, …), "
                                  f"takes (p, {', '.join(names)})")
         call = []
         for n in names[1:]:
             if n not in exprs or n == la:
-                raise InversionError(f"element '{el.name}': inverse inv__{rel}__{la} reads '{n}', which is no "
+                raise InversionError(f"element '{el.name}': inverse inv__{out_name}__{la} reads '{n}', which is no "
                                      f"other argument of relation '{rel}'")
             call.append(exprs[n])
         spec.env["_inv"] = jitted(inv)
@@ -113,9 +125,10 @@ def direct(d, asm, y, preds, el) -> None:
     spec.env.update({"_f": jitted(fn), "PP": el.params.as_tuple()})
     # the range of y reached with a at the ends of its own: y = f(a_lo|hi, w)
     a0, a1 = bounds(carried, "p.lo", "p.hi")
+    pick = picked(el, rel, info.position)
     reads = [n for n in spec.arg_list() if n != "y_ref"]
     offer_range(asm, spec, y, info.unit, reads, tuple(
-        finite_guard(a0, a1, end) + [f"return _f(PP, {call_expr(args, {**exprs, la: f'A{end}'})})"]
+        finite_guard(a0, a1, end) + [f"return _f(PP, {call_expr(args, {**exprs, la: f'A{end}'})}){pick}"]
         for end in (0, 1)))
     blk = spec.build(DIRECT_KIND, el.name, f"direct inversion of {el.name}.{rel} for '{a}'")
     b = Block(name, DIRECT, el.name, rel, [a], asm.references[y], list(spec.measured), list(spec.held),

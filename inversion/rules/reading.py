@@ -191,7 +191,7 @@ def estimate(d, asm, t):
             else:
                 exprs[local] = wire(d, asm, spec, f"w{j}_{local}", q, owner, compensation=False, required=True)
         res = f"y{j}"
-        inv = el.inverse(r, la)
+        inv = el.inverse(vg.vars[y].local, la)
         if inv is not None:
             spec.env[f"_inv{j}"] = jitted(inv)
             spec.env[f"PP{j}"] = el.params.as_tuple()

@@ -19,6 +19,9 @@ from __future__ import annotations
 import inspect
 
 import numpy as np
+from emr.relations import is_multi, outputs_of
+
+from ..errors import InversionError
 
 
 def rel_args(el, rel, vg) -> list[tuple[str, str | None]]:
@@ -32,6 +35,26 @@ def rel_args(el, rel, vg) -> list[tuple[str, str | None]]:
         else:
             out.append((local, vg.alias.get(f"{el.name}.{local}", f"{el.name}.{local}")))
     return out
+
+
+def one_output(el, rel, owner: str) -> None:
+    """Refuse relation ``rel`` of ``el`` where a rule reads it as a function of one output.
+
+    Raises
+    ------
+    InversionError
+        ``rel`` computes several outputs (`emr.computes`), naming them.
+    """
+    fn = el.relations[rel]
+    if is_multi(fn):
+        raise InversionError(f"{owner}: relation '{rel}' of element '{el.name}' ({type(el).__name__}) computes "
+                             f"several outputs ({', '.join(outputs_of(rel, fn))}); this rule reads relations of "
+                             "one output only")
+
+
+def picked(el, rel, position) -> str:
+    """The suffix picking the output of ``rel`` at ``position`` from its call: ``"[1]"``, or ``""``."""
+    return "" if position is None or not is_multi(el.relations[rel]) else f"[{int(position)}]"
 
 
 def group_of(el, rel, vg, preds) -> str | None:
@@ -77,4 +100,5 @@ def is_table(v) -> bool:
     return isinstance(v, (tuple, list)) and len(v) == 2 and np.ndim(v[0]) == 1
 
 
-__all__ = ["call_expr", "group_of", "initial_value", "inverse_args", "is_number", "is_table", "rel_args", "var_local"]
+__all__ = ["call_expr", "group_of", "initial_value", "inverse_args", "is_number", "is_table", "one_output", "picked",
+           "rel_args", "var_local"]

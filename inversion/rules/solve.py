@@ -29,7 +29,7 @@ from emr.elements import CONVERSION_MONO, CONVERSION_MULTI, SOURCE
 from ..errors import InversionError, NumericInversionWarning
 from ..numeric import is_affine, scipy_check
 from ..warn import warn
-from .relations import call_expr
+from .relations import call_expr, one_output
 
 #: Newton iterations of a numeric inversion per evaluation.
 NEWTON_ITERS = 30
@@ -68,6 +68,7 @@ def solver_source(el, rel, args, la, exprs, target, owner, spec, unit, out_local
         raise InversionError(f"{owner}: path variable not found among the arguments of '{rel}'")  # pragma: no cover
     if any(local in el.groups for local, _ in args):
         raise InversionError(f"{owner}: relation '{rel}' takes a group of variables; it can only be distributed")
+    one_output(el, rel, owner)
     fn = el.relations[rel]
     p_el = el.params.as_tuple()
     affine = is_affine(fn, p_el, [loc for loc, _ in args], la)

@@ -54,6 +54,41 @@ def sampled_graph() -> emr.Graph:
     return g
 
 
+class TwoOutputTracker(ControlBlock):
+    """The tracker with relations of several outputs: its error and its square, its command and a count."""
+
+    kind = "inversion-controller"
+    sample_time = 0.004
+
+    class Params(Params):
+        gain: float = Field(gt=0, description="gain g [1/s]")
+
+    inputs = {"v": Var("m/s", "measured speed"), "v_ref": Var("m/s", "speed reference")}
+    internals = {"e": Var("m/s", "speed error"), "e2": Var("m²/s²", "its square")}
+    discrete = {"a": Var("m/s²", "acceleration command", 0.0), "n": Var("-", "samples taken", 0.0)}
+
+    @staticmethod
+    @emr.computes("e", "e2")
+    def error(p, v, v_ref):
+        e = v_ref - v
+        return e, e * e
+
+    @staticmethod
+    @emr.computes("next_a", "next_n")
+    def sample(p, e, n):
+        return p.gain * e, n + 1.0
+
+
+def multi_output_graph() -> emr.Graph:
+    """The sampled tracker's chassis driven by relations of several outputs (one call each)."""
+    g = emr.Graph("two-output-tracker")
+    g.chain(Force("free"), Chassis("ch", mass=2.0), RoadLoad("road", mass=2.0, rolling=0.01))
+    g.add(TwoOutputTracker("ctl", gain=8.0))
+    g.feed("ctl.v", "ch.v")
+    g.feed("ch.delta", "ctl.a")
+    return g
+
+
 def rlc() -> emr.Graph:
     """A stiff RLC chain (time constants of 1-2 ms, an oscillation of 0.45 ms)."""
     g = emr.Graph("stiff-rlc")
@@ -63,7 +98,8 @@ def rlc() -> emr.Graph:
 
 
 REF = {"ctl.v_ref": (np.array([0.0, 0.1, 0.3]), np.array([0.0, 3.0, 1.0]))}
-CASES = [("sampled", sampled_graph, REF, 1e-3, 0.4), ("rlc", rlc, {}, 2e-4, 0.02)]
+CASES = [("sampled", sampled_graph, REF, 1e-3, 0.4), ("rlc", rlc, {}, 2e-4, 0.02),
+         ("two-output", multi_output_graph, REF, 1e-3, 0.4)]
 
 
 # --- an interpreter of the program's nodes ----------------------------------------------
@@ -190,8 +226,14 @@ def interpreted(sim, method):
     return ref
 
 
-@pytest.mark.parametrize("method", ["euler", "rk4", "linear-implicit-euler"])
-@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+# the relations of several outputs change no step method: their linearly implicit Euler
+# run (the longest compile) goes with the slow tests
+RUNS = [pytest.param(case, method, id=f"{case[0]}-{method}",
+                     marks=[pytest.mark.slow] if (case[0], method) == ("two-output", "linear-implicit-euler") else [])
+        for case in CASES for method in ("euler", "rk4", "linear-implicit-euler")]
+
+
+@pytest.mark.parametrize("case, method", RUNS)
 def test_compiled_python_and_interpreted_program_agree_bit_for_bit(case, method, monkeypatch):
     _, make, inputs, dt, t_end = case
     g = make()
@@ -210,9 +252,13 @@ def test_compiled_python_and_interpreted_program_agree_bit_for_bit(case, method,
         monkeypatch.setattr(emr.simulation, "CHUNK", 33)
         chunked = compiled.run(t_end, inputs, log_every=1, progress=True)
         assert np.array_equal(chunked.data, whole.data)
-    if make is sampled_graph:  # the block is sampled, the input read and held between samples
+    if make in (sampled_graph, multi_output_graph):  # the block is sampled, the input read and held between samples
         a = whole["ctl.a"]
         assert len(np.unique(a[1:])) > 10 and np.all(a[1:4] == a[1])
+    if make is multi_output_graph:  # both results of each call, in order
+        assert np.array_equal(whole["ctl.e2"], whole["ctl.e"] * whole["ctl.e"])
+        assert np.array_equal(whole["ch.delta"], whole["ctl.a"])
+        assert whole["ctl.n"][-1] == 100.0  # one sample every 4 ms over 0.4 s
 
 
 # --- the program is language-neutral ---------------------------------------------------
