@@ -2,7 +2,7 @@
 
 The rules (``shared/EMR.md``): every port linked; on every link each variable imposed
 by exactly one side; no algebraic loop (every dependency cycle passes through an
-integration); no conflict of association (two accumulations imposing the same
+integration); one relation computing each variable; no conflict of association (two accumulations imposing the same
 variable, or variables rigidly tied through conversions and couplings).  An element
 may also report parameters that disagree with a neighbour's (`Element.graph_problems`:
 a PMSM and its windings' inductances).
@@ -20,6 +20,7 @@ from .elements import (
 )
 from .forms import describe, resolve
 from .ports import EFFORT, FLOW, IN, PortRef
+from .relations import producers
 
 UNCONNECTED = "unconnected port"
 DOUBLE = "imposed by both sides"
@@ -29,6 +30,7 @@ CONFLICT = "conflict of association"
 FEED = "bad signal feed"
 MISMATCH = "domain mismatch"
 PARAMS = "inconsistent parameters"
+TWICE = "computed twice"
 
 #: Library accumulations named in the fixes, by (domain, what the accumulation imposes).
 STORES = {("electrical", FLOW): "an Inductor", ("electrical", EFFORT): "a Capacitor",
@@ -118,6 +120,12 @@ def find_problems(graph) -> list[Problem]:
     for el in graph.elements.values():
         for message, names in el.graph_problems(graph):
             problems.append(Problem(PARAMS, message, list(names)))
+        # one producer a variable, relations added per instance (make_relations) included
+        for message in producers(el.relations)[1]:
+            var = message.split("'")[1]
+            problems.append(Problem(TWICE, f"element '{el.name}' ({type(el).__name__}): {message}; fix: keep one "
+                                    "of them (a relation of several outputs, emr.computes, or one per variable)",
+                                    [el.name], [], [f"{el.name}.{var}"]))
     vg = graph.variables()
     for target, source in graph.feeds.items():
         if source not in vg.alias:

@@ -146,8 +146,10 @@ def estimate(d, asm, t):
     vg, g = d.variables, d.graph
     for j in range(1, len(chain)):
         el = g.elements[vg.vars[chain[j]].element]
-        if chain[j - 1] not in [q for _, q in rel_args(el, vg.vars[chain[j]].relation, vg)]:
-            # the chain to the first accumulation crosses a coupling's sum: no closed-form equilibrium
+        if chain[j - 1] not in [q for _, q in rel_args(el, vg.vars[chain[j]].relation, vg)] \
+                or vg.vars[chain[j]].position is not None:
+            # the chain to the first accumulation crosses a coupling's sum, or a relation of
+            # several outputs (solved by no Newton step): no closed-form equilibrium
             asm.estimators[t] = None
             return None
     xel = g.elements[vg.vars[x].element]

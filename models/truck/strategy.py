@@ -120,7 +120,7 @@ import numpy as np
 from pydantic import Field, model_validator
 from scipy import signal
 
-from emr import DefinitionError, Params, Var
+from emr import DefinitionError, Params, Var, computes
 from emr.params import build_params
 from inversion.strategy import RuleBasedStrategy
 
@@ -383,33 +383,16 @@ def _i_cap_ref(p, p_cap_ref, u_bus):
     return p_cap_ref / max(u_bus, 1.0)
 
 
-# rules 2 and 3: the split of the hybrid demand between three or two sources
-def _p_fc_ref_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[0]
+# rules 2 and 3: the split of the hybrid demand between three or two sources, each one
+# relation of several outputs (emr.computes): the split runs once a step
+@computes("p_fc_ref", "p_bat_ref", "p_cap_ref", "p_short")
+def _split_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
+    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)
 
 
-def _p_bat_ref_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[1]
-
-
-def _p_cap_ref_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[2]
-
-
-def _p_short_three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
-    return _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on)[3]
-
-
-def _p_fc_ref_two(p, p_req, p_fc_rule, bsoc, fc_on):
-    return _two(p, p_req, p_fc_rule, bsoc, fc_on)[0]
-
-
-def _p_bat_ref_two(p, p_req, p_fc_rule, bsoc, fc_on):
-    return _two(p, p_req, p_fc_rule, bsoc, fc_on)[1]
-
-
-def _p_short_two(p, p_req, p_fc_rule, bsoc, fc_on):
-    return _two(p, p_req, p_fc_rule, bsoc, fc_on)[2]
+@computes("p_fc_ref", "p_bat_ref", "p_short")
+def _split_two(p, p_req, p_fc_rule, bsoc, fc_on):
+    return _two(p, p_req, p_fc_rule, bsoc, fc_on)
 
 
 # added rule 2: the speed governor
@@ -426,14 +409,11 @@ def _p_avail_two(p, bsoc):
     return p.p_fc_max + bat
 
 
-def _next_v_gov(p, v_gov, v_ahead, p_avail):
+# the governor's two updates from one call, once a sample
+@computes("next_v_gov", "next_limited")
+def _governor(p, v_gov, v_ahead, p_avail):
     return govern(v_gov, v_ahead, SAMPLE_TIME, p.margin * p_avail, p.mass, p.f_roll, p.k_aero,
-                  p.eta_drive, p.v_eps)[0]
-
-
-def _next_limited(p, v_gov, v_ahead, p_avail):
-    return govern(v_gov, v_ahead, SAMPLE_TIME, p.margin * p_avail, p.mass, p.f_roll, p.k_aero,
-                  p.eta_drive, p.v_eps)[1]
+                  p.eta_drive, p.v_eps)
 
 
 def _next_v_last(p, v_gov):
@@ -542,10 +522,9 @@ def _tables(sources: int, has_battery: bool, governed: bool, force_split: bool, 
         measures["usoc"] = "uc.usoc"
         if has_battery:
             supplies["i_cap_ref"] = "reference:dcdc_uc.i_O"
-        rules.update(i_cap_ref=_i_cap_ref, p_fc_ref=_p_fc_ref_three, p_bat_ref=_p_bat_ref_three,
-                     p_cap_ref=_p_cap_ref_three, p_short=_p_short_three)
+        rules.update(i_cap_ref=_i_cap_ref, split=_split_three)
     else:
-        rules.update(p_fc_ref=_p_fc_ref_two, p_bat_ref=_p_bat_ref_two, p_short=_p_short_two)
+        rules.update(split=_split_two)
     if has_battery:
         measures["bsoc"] = "bat.soc"
     internals["p_short"] = Var("W", "power no source can take within its limits")
@@ -566,8 +545,8 @@ def _tables(sources: int, has_battery: bool, governed: bool, force_split: bool, 
                          v_ref=Var("m/s", "speed reference of the vehicle, linear between the governor's samples"))
         measures["v"] = "chassis.v"
         supplies["v_ref"] = "reference:chassis.v"
-        rules.update(p_avail=_p_avail_three if three else _p_avail_two, next_v_gov=_next_v_gov,
-                     next_limited=_next_limited, next_v_last=_next_v_last, next_t_gov=_next_t_gov, v_ref=_v_ref,
+        rules.update(p_avail=_p_avail_three if three else _p_avail_two, governor=_governor,
+                     next_v_last=_next_v_last, next_t_gov=_next_t_gov, v_ref=_v_ref,
                      d_x_behind=_d_x_behind, d_t_limited=_d_t_limited)
     if force_split:
         internals.update(k_tr=Var("-", "distribution criterion k_D of 'wheel_tr.F'"),

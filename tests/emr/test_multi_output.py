@@ -314,3 +314,16 @@ def test_the_element_is_drawn_as_one_block_with_both_outputs_leaving_it():
     assert svg.count('data-element="ph"') == 1
     svg = diagrams.render_svg(derived().graph)
     assert svg.count('data-element="cvt"') == 1 and svg.count('data-element="inv_cvt_T_out"') == 1
+
+
+def test_a_relation_added_per_instance_claiming_an_output_is_reported_by_the_check():
+    class Patched(Variator):
+        def make_relations(self):
+            return {"omega_in": lambda p, omega_out: omega_out}
+
+    g = drive(Patched)
+    with pytest.raises(emr.CausalityError) as err:
+        g.check()
+    msg = str(err.value)
+    assert "computed twice" in msg and "element 'cvt' (Patched)" in msg
+    assert "variable 'omega_in' is computed by two relations, 'omega_in' and 'transmit'" in msg

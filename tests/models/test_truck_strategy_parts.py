@@ -61,9 +61,10 @@ def block(sources=3, has_battery=True, governed=False, force_split=False, braked
 
 
 def rule(b, name, **point):
-    """Relation ``name`` of block ``b`` at ``point`` (the arguments it reads, by name)."""
-    fn = b.relations[name]
-    return fn(b.params.as_tuple(), **{a: point[a] for a in b.relation_args(name)})
+    """What block ``b`` computes for ``name`` at ``point`` (the arguments its relation reads, by name)."""
+    rel, k = b.producer(name)
+    out = b.relations[rel](b.params.as_tuple(), **{a: point[a] for a in b.relation_args(rel)})
+    return out if k is None else out[k]
 
 
 # --- one class, one registered name -------------------------------------------------------------
@@ -135,7 +136,7 @@ def test_rule_outputs_by_hand(combination):
     assert rule(b, "next_fc_on", **{**POINT, "fc_on": 0.0, "p_req": 58e3}) == 1.0      # above p_avg = 57 kW
     assert rule(b, "d_e_short_pos", **POINT) == 0.0 and rule(b, "d_e_short_neg", **POINT) == 3e3
     # the split of 100 kW with the stack at 40 kW: hybrid demand 60 kW above the 50 kW average
-    split = tuple(rule(b, f"p_{x}_ref", **POINT) for x in ("fc", "bat", "cap") if f"p_{x}_ref" in b.relations)
+    split = tuple(rule(b, f"p_{x}_ref", **POINT) for x in ("fc", "bat", "cap") if b.producer(f"p_{x}_ref"))
     if sources == 2:
         expected = (40e3, 60e3)                         # the battery takes all of it
     elif has_battery:
