@@ -327,3 +327,31 @@ def test_a_relation_added_per_instance_claiming_an_output_is_reported_by_the_che
     msg = str(err.value)
     assert "computed twice" in msg and "element 'cvt' (Patched)" in msg
     assert "variable 'omega_in' is computed by two relations, 'omega_in' and 'transmit'" in msg
+
+
+def test_the_mirrored_form_negates_the_outputs_that_are_through_variables_one_by_one():
+    class DragVariator(Variator):
+        """The variator with a constant drag torque T_d at its output: T_out = k eta T_in - T_d."""
+
+        class Params(Variator.Params):
+            drag: float = Field(0.0, description="drag torque T_d [N·m]")
+
+        mirror = True
+
+        @staticmethod
+        @emr.computes("T_out", "omega_in")
+        def transmit(p, m, T_in, omega_out):
+            k = p.k_lo * (p.k_hi / p.k_lo) ** m
+            return k * p.efficiency * T_in - p.drag, k * omega_out
+
+    cvt = DragVariator("cvt", k_lo=K_LO, k_hi=K_HI, efficiency=0.9, drag=0.25)
+    forms = cvt.causal_forms()
+    assert "reversed" not in forms  # a relation of several outputs is not turned round
+    fn = forms["mirrored"].relations["transmit"]
+    assert fn.__emr_outputs__ == ("T_out", "omega_in")
+    p = cvt.params.as_tuple()
+    k = K_LO * (K_HI / K_LO) ** 0.3
+    # the torques (rotation's through variables) are counted the other way, in and out;
+    # the speed, the other output, is not negated
+    assert fn(p, 0.3, 2.0, 50.0) == pytest.approx((k * 0.9 * 2.0 + 0.25, k * 50.0), rel=1e-15)
+    assert DragVariator.transmit(p, 0.3, 2.0, 50.0) == pytest.approx((k * 0.9 * 2.0 - 0.25, k * 50.0), rel=1e-15)
