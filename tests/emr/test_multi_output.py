@@ -269,7 +269,7 @@ def test_the_derived_control_follows_its_speed_through_the_variator():
     assert res["rotor.omega"][-1] == pytest.approx(200.0, abs=1e-3)
     k = K_LO * (K_HI / K_LO) ** 0.25
     # the machine's torque reference is the rotor's divided by the ratio and the efficiency
-    assert res["inv_cvt_T_out.T_in_ref"][-1] == pytest.approx(res["cvt.T_out"][-1] / (k * 0.9), rel=1e-3)
+    assert res["inv_cvt_T_out.T_ref"][-1] == pytest.approx(res["cvt.T_out"][-1] / (k * 0.9), rel=1e-3)
 
 
 def test_an_inversion_through_a_relation_of_several_outputs_without_inverse_is_refused_by_name():
