@@ -3,8 +3,12 @@
 * a continuously variable transmission (``Variator``): its ratio, an exponential law of
   its tuning input, is computed once for the torque it imposes downstream and the speed
   it imposes upstream;
-* a polar-to-cartesian block (``Polar``) computing x and y at once, and a sampled block
-  (``Rotor``) updating two discrete states by one relation.
+* a sampled rotating phasor (``Phasor``): one relation turns its two discrete states,
+  another gives its cartesian parts x and y at once.
+
+Each is checked, compiled with numba and run against the analytic answer, audited,
+drawn, and inverted through (an inverse declared) or refused (none declared); the plain
+Python engine counts the calls of a relation of two outputs.
 """
 from __future__ import annotations
 
@@ -66,7 +70,7 @@ class BareVariator(MonoConversion):
     transmit = Variator.__dict__["transmit"]
 
 
-def drive(variator=Variator, m=0.5) -> emr.Graph:
+def drive(variator=Variator) -> emr.Graph:
     """24 V source, chopper, armature, DC machine, variator, rotor with viscous friction."""
     g = emr.Graph("cvt-drive")
     g.chain(VoltageSource("src", voltage=24.0), Chopper("chop"), Inductor("arm", inductance=1e-3, resistance=0.3),
@@ -131,6 +135,25 @@ def test_outputs_that_are_no_variable_the_element_computes_are_refused(outputs, 
             @emr.computes(*outputs)
             def transmit(p, m, T_in, omega_out):
                 return T_in, omega_out
+
+
+@pytest.mark.parametrize("name, outputs, words", [
+    ("turn", ("next_c", "next_q"), "'next_q', which updates no declared discrete state 'q'"),
+    ("turn", ("w", "x"), "'w', a state: a state is integrated from its derivative 'd_w'"),
+    ("x", ("x", "y"), "relation 'x' of several outputs needs a name of its own"),
+])
+def test_a_block_s_relation_of_several_outputs_names_what_it_may_compute(name, outputs, words):
+    # a block with an input r, internals x and y, discrete states c and s, a state w; each
+    # variable the relation of several outputs does not compute gets a relation of its own
+    ns = {"inputs": {"r": Var("-", "magnitude")}, "internals": {"x": Var("-", "x"), "y": Var("-", "y")},
+          "discrete": {"c": Var("-", "c"), "s": Var("-", "s")}, "states": {"w": Var("-", "w")},
+          "d_w": staticmethod(lambda p, w: -w)}
+    for key in ("x", "y", "next_c", "next_s"):
+        if key not in outputs:
+            ns[key] = staticmethod(lambda p, r: r)
+    ns[name] = staticmethod(emr.computes(*outputs)(lambda p, r: (r, r)))
+    with pytest.raises(DefinitionError, match=words):
+        type("Wrong", (ControlBlock,), ns)
 
 
 @pytest.mark.parametrize("outputs, words", [(("x",), "two or more"), (("d_x", "y"), "derivative"),
