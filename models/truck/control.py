@@ -63,7 +63,7 @@ def control_options(plant: Graph, cycle=None, *, strategy=None) -> dict:
     if strategy is None:
         t, p_req = cycle_demand(cycle if cycle is not None else wltc_class3b(), spec, plant.meta["masses"]["trailer"])
         strategy = make_strategy(cfg, spec, t, p_req, speed=profile, trailer_mass=plant.meta["masses"]["trailer"])
-    # a governed strategy (TruckSpec.keep_limits) supplies the speed reference itself: it
+    # a governed strategy (the addition TruckSpec.governor) supplies the speed reference itself: it
     # follows the profile where the sources allow
     speed_ref = "strategy" if "reference:chassis.v" in strategy.supplies.values() else profile
     drives = [n for n, el in plant.elements.items() if isinstance(el, HubMotorDrive)]
@@ -81,7 +81,7 @@ def control_options(plant: Graph, cycle=None, *, strategy=None) -> dict:
     strategy = with_force_split(strategy, force_split(plant, spec))
     speed_inputs = [f"{d}.T_ref" for d in drives]
     if "fb" in plant.elements:
-        # friction brakes (TruckSpec.keep_limits): the braking distribution at 'brakes' gives
+        # friction brakes (the addition TruckSpec.friction_brakes): the braking distribution at 'brakes' gives
         # them what the storages cannot take
         strategy = with_brakes(strategy, spec)
         speed_inputs.append("fb.F_cmd")

@@ -193,6 +193,19 @@ def behind_profile(res) -> dict:
             "time_behind_s": float(x[-1] / v_mean) if v_mean > 0 else 0.0, "profile_distance_km": dist / 1e3}
 
 
+def distances(res, ref_v: str) -> dict:
+    """Distance driven and the distance the cycle asks over the run [km], and the deficit [m].
+
+    ``distance_km`` is :math:`\\int v\\,dt` of the chassis; ``cycle_distance_km`` the same
+    of the cycle's speed (``ems.v_profile`` with the governor, else the speed loop's reference
+    ``ref_v``); ``distance_deficit_m`` their difference: the work a run did not do.
+    """
+    t = res.t
+    driven = integral(res["chassis.v"], t)
+    asked = integral(res["ems.v_profile"] if res.has("ems.v_profile") else res[ref_v], t)
+    return {"distance_km": driven / 1e3, "cycle_distance_km": asked / 1e3, "distance_deficit_m": asked - driven}
+
+
 def metrics_of(res, cfg: Configuration, spec: TruckSpec) -> dict:
     """Eq. (15)–(19) and the energy figures of a logged run of configuration ``cfg``."""
     t = res.t
@@ -200,7 +213,7 @@ def metrics_of(res, cfg: Configuration, spec: TruckSpec) -> dict:
     c1 = res.final("fc.m_h2") - res["fc.m_h2"][0]
     e_fc = integral(res["fc.p_fc"], t)
     out: dict = {"duration_s": float(t[-1] - t[0]), "fc_cells": spec.fc_cells, "cutoff_hz": spec.cutoff_hz,
-                 "keep_limits": spec.keep_limits, "c1_g": c1, "e_fc_stack_mj": e_fc / 1e6,
+                 "mode": spec.mode, "additions": spec.additions(), "c1_g": c1, "e_fc_stack_mj": e_fc / 1e6,
                  "mean_fc_power_kw": e_fc / (t[-1] - t[0]) / 1e3}
     e_bat, dsoc_b, eta_b = 0.0, 0.0, 1.0
     if cfg.battery:
@@ -220,6 +233,7 @@ def metrics_of(res, cfg: Configuration, spec: TruckSpec) -> dict:
     # the speed loop's reference: the cycle, or the governed profile of a strategy keeping its limits
     ref_v = "ref.v" if res.has("ref.v") else "ems.v_ref"
     out.update(behind_profile(res))
+    out.update(distances(res, ref_v))
     if cfg.battery:
         out["bsoc_range"] = [float(np.min(res["bat.soc"])), float(np.max(res["bat.soc"]))]
     if cfg.ultracap:
@@ -232,11 +246,17 @@ def metrics_of(res, cfg: Configuration, spec: TruckSpec) -> dict:
                bus_voltage_range_v=[float(np.min(res["C_bus.u"])), float(np.max(res["C_bus.u"]))],
                mean_demand_kw=integral(res["ems.p_req"], t) / (t[-1] - t[0]) / 1e3,
                energy_balance_max_rel_error=audit.max_relative_error,
-               # the friction brakes (TruckSpec.keep_limits): the braking the storages could not take
+               # the friction brakes (the addition friction_brakes): the braking the storages could not take
                e_friction_kj=next((r.lost for r in audit if r.element == "fb"), 0.0) / 1e3,
                fc_stack_max_kw=fc.max_power()[0] / 1e3)
+    km = out["distance_km"]
+    out["h2_g_per_km"] = out["hydrogen_g"] / km if km > 0 else float("nan")
+    if cfg.battery:
+        out["aheff_ah_per_km"] = out["battery_aheff_ah"] / km if km > 0 else float("nan")
+        # equivalent full cycles of the pack: eq. (18)'s Q_b is the pack's capacity
+        out["aheff_pack_cycles"] = out["battery_aheff_ah"] / LithiumPack("bat").capacity_ah
     return out
 
 
-__all__ = ["metrics_of", "behind_profile", "integral", "LHV_H2", "TABLE2", "stack_hydrogen_g", "mean_charge_efficiency", "Hydrogen",
+__all__ = ["metrics_of", "behind_profile", "distances", "integral", "LHV_H2", "TABLE2", "stack_hydrogen_g", "mean_charge_efficiency", "Hydrogen",
            "equivalent_hydrogen", "Degradation", "fc_degradation", "aheff"]

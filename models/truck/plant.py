@@ -11,7 +11,7 @@ by hub motors::
 
 green sources ``fc`` (`PEMStack`), ``uc`` (`UltracapacitorPack`), ``bat`` (`LithiumPack`),
 ``road``; accumulations ``L_*`` (converter inductors), ``C_bus`` (DC-link capacitor),
-``m_trailer`` and ``chassis``; with ``TruckSpec.keep_limits`` a coupling ``brakes``
+``m_trailer`` and ``chassis``; with the addition ``TruckSpec.friction_brakes`` a coupling ``brakes``
 between the wheels and the masses adds the force of the friction brakes ``fb``
 (`emr.library.FrictionBrake`); conversions ``dcdc_*`` (averaged choppers), ``drive_*``
 (`HubMotorDrive`), ``gear_*`` (final drive), ``wheel_*``; couplings ``bus``, ``split`` and
@@ -77,18 +77,20 @@ filter                             2nd order, 0.01 Hz assumption (section 4.1 gi
                                                       per second stays below Table 2's 10 % × 130 kW (measured:
                                                       6.5 kW/s, the start; 0.02 Hz gives 13.4 kW/s), and a lower
                                                       cut-off does not reduce the storage swing (21 MJ on C-WTVC)
-FC power window once on            6.5 kW … 92.8 kW   5 % of 130 kW (Table 2's idling) … 97 % of the stack maximum
-                                                      behind the 0.94 converter
+FC power window once on            6.5 kW … 92.8 kW   5 % of 130 kW (Table 2's idling; the addition idle_floor, 0 in
+                                                      the paper mode) … 97 % of the stack maximum behind the 0.94
+                                                      converter
 strategy sample time               0.1 s              assumption
-SOC limits kept (keep_limits)      on                 assumption (added rules, `models.truck.strategy`): BSOC and
-                                                      USOC stay in Tables 6–7's windows, the vehicle falls behind
-                                                      its cycle where the sources cannot give the power
+strategy mode                      ``limits``         assumption: section 4.1's rules with every addition of
+                                                      `ADDITIONS` on (BSOC and USOC stay in Tables 6–7's windows,
+                                                      the vehicle falls behind its cycle where the sources cannot
+                                                      give the power); ``strategy="paper"``: the rules alone
 SOC band before each limit         0.02               assumption: the storage's power limit falls to zero over it
                                                       (zero over its last quarter, the speed loop's overshoot)
 governor planning margin           0.95               assumption: share of the available power the speed governor
                                                       plans with, the rest left to the speed loop's transients
 friction brakes                    150 kN, with       assumption: ~0.85 g on the 18 t combination; a force on the
-                                   keep_limits        chassis beside the wheels' (``brakes`` coupling, ``fb``), so
+                                   friction_brakes    chassis beside the wheels' (``brakes`` coupling, ``fb``), so
                                                       that braking the storages cannot take is not put on them
 regenerative planning margin       0.9                assumption: share of the storages' charge limits the braking
                                                       distribution plans with, the rest to the speed loop
@@ -103,7 +105,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -115,6 +117,22 @@ from emr.library import (Capacitor, Chassis, Chopper, DCBus, FrictionBrake, Gear
 from .components import BusDistribution, HubMotorDrive, LithiumPack, PEMStack, UltracapacitorPack
 
 GRAVITY = 9.81
+
+#: The additions to section 4.1's rules, each a field of `TruckSpec` (on or off; None: the
+#: mode's default), with why it is there (the rules are in `models.truck.strategy`).
+ADDITIONS = {
+    "idle_floor": "the stack once on is held at 5 % of 130 kW: below it Table 2 counts it as idling",
+    "saturation": "a storage outside its SOC window or power limit passes the rest on (the other storage, then "
+                  "the stack's margin): the rules alone put it on the storage beyond its limits",
+    "soc_envelopes": "the power limits fall to zero over soc_band before each SOC limit: as switches they chatter "
+                     "at the strategy's sample and the battery overshoots them",
+    "governor": "the vehicle falls behind the profile where the sources cannot give its power within their "
+                "limits: the rules have no answer there (C-WTVC's motorway asks more than Table 1's stack gives)",
+    "fcuc_rule": "without the battery its part goes to the stack and the ultracapacitor stops at USOC 0.4: the "
+                 "ultracapacitor alone as the bus's slack collapses the bus",
+    "friction_brakes": "braking the storages cannot take within their charge limits goes to friction brakes, "
+                       "not onto the battery beyond its limits",
+}
 
 
 @register
@@ -155,18 +173,32 @@ class TruckSpec(BaseModel):
     cutoff_hz: float = Field(0.01, gt=0, description="Butterworth cut-off [Hz]")
     fc_cells: int = Field(1100, ge=1, description="cells of the stack N: Table 1's 1100; `scaled_stack` gives "
                           "the count whose peak is Table 5's 130 kW [-]")
-    keep_limits: bool = Field(True, description="the strategy keeps BSOC and USOC within their limits and the "
-                              "vehicle falls behind the profile where the sources cannot serve it (False: "
-                              "section 4.1's rules alone, energy beyond the limits taken and reported)")
+    strategy: Literal["limits", "paper"] = Field("limits", description="mode of the energy management: "
+                                                 "'paper', rules 1-3 of section 4.1 and nothing else; 'limits', "
+                                                 "the same rules with every addition of `ADDITIONS` (the default)")
+    idle_floor: bool | None = Field(None, description="addition: the stack, once on, held at fc_floor of 130 kW "
+                                    "(Table 2's idling threshold); None: the mode's default")
+    saturation: bool | None = Field(None, description="addition: a storage outside its SOC window or power limit "
+                                    "passes the rest to the other and to the stack's margin; None: the mode's default")
+    soc_envelopes: bool | None = Field(None, description="addition: the storages' power limits fall to zero over "
+                                       "soc_band before each SOC limit (off: switches at the limits); None: the "
+                                       "mode's default")
+    governor: bool | None = Field(None, description="addition: the speed governor, the vehicle falls behind the "
+                                  "profile where the sources cannot give its power within their limits; None: the "
+                                  "mode's default")
+    fcuc_rule: bool | None = Field(None, description="addition: without the battery the rules' battery part goes to "
+                                   "the stack and the ultracapacitor stops at USOC 0.4; None: the mode's default")
+    friction_brakes: bool | None = Field(None, description="addition: friction brakes take the braking the "
+                                         "storages cannot within their charge limits; None: the mode's default")
     soc_band: float = Field(0.02, gt=0, lt=0.2, description="SOC band before each limit over which a storage's "
-                            "power limit falls to zero, with keep_limits [-]")
+                            "power limit falls to zero, with soc_envelopes [-]")
     governor_margin: float = Field(0.95, gt=0, le=1, description="share of the available source power the speed "
-                                   "governor plans with, with keep_limits [-]")
+                                   "governor plans with, with the governor [-]")
     brake_force_max: float = Field(1.5e5, gt=0, description="largest friction-brake force of the combination, "
-                                   "with keep_limits [N]")
+                                   "with friction_brakes [N]")
     regen_margin: float = Field(0.9, gt=0, le=1, description="share of the storages' charge limits the braking "
-                                "distribution plans with before the friction brakes take the rest, with keep_limits "
-                                "[-]")
+                                "distribution plans with before the friction brakes take the rest, with "
+                                "friction_brakes [-]")
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -180,6 +212,22 @@ class TruckSpec(BaseModel):
             raise ValueError(f"ultracapacitor SOC limits contradict each other: USOCmin = {self.usoc_min} is not "
                              f"below USOCmax = {self.usoc_max}")
         return self
+
+    def additions(self) -> dict[str, bool]:
+        """Which additions to section 4.1's rules are on: ``{name: on}`` over `ADDITIONS`.
+
+        A field left at None takes the mode's default: all on in ``"limits"``, all off in
+        ``"paper"``.
+        """
+        on = self.strategy == "limits"
+        return {k: (on if getattr(self, k) is None else bool(getattr(self, k))) for k in ADDITIONS}
+
+    @property
+    def mode(self) -> str:
+        """The mode's name, with the additions that differ from its defaults (``"limits -governor"``)."""
+        on = self.strategy == "limits"
+        diff = [("+" if v else "-") + k for k, v in self.additions().items() if v != on]
+        return " ".join([self.strategy, *diff])
 
     def scaled_stack(self) -> "TruckSpec":
         """The same truck with the stack's cell count scaled to Table 5's peak power.
@@ -323,7 +371,7 @@ def build_plant(cfg: Configuration = Configuration(), spec: TruckSpec | None = N
 
     def braked(traction):
         # the friction brakes add their force to the traction force (braking distribution)
-        if not spec.keep_limits:
+        if not spec.additions()["friction_brakes"]:
             return traction
         brakes = WheelCoupling("brakes", n_inputs=2)
         g.connect(traction.port("out"), brakes.port("in1"))
@@ -386,4 +434,4 @@ def cycle_demand(cycle, spec: TruckSpec | None = None, trailer_mass: float | Non
     return np.asarray(cycle.time_s, float), np.where(pw >= 0.0, pw / eta, pw * eta)
 
 
-__all__ = ["TruckSpec", "Configuration", "design", "build_plant", "cycle_demand", "GRAVITY"]
+__all__ = ["ADDITIONS", "TruckSpec", "Configuration", "design", "build_plant", "cycle_demand", "GRAVITY"]

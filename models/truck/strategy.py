@@ -5,29 +5,36 @@ One strategy block (dark-blue EMR strategy, `emr.ControlBlock` of kind ``strateg
 
 * ``sources=3`` — fuel cell + ultracapacitor + battery (the proposed vehicle), ``sources=2``
   — fuel cell + battery (its counterpart);
-* ``governed`` — the same rules keeping the storages within their SOC limits with the
-  speed governor of the added rules below (the default of the study:
-  ``TruckSpec.keep_limits``);
+* ``governed`` — the speed governor (the addition ``governor`` below);
 * ``force_split`` — the constant force split of the two drive lines;
-* ``braked`` — the friction brakes' force reference (added rule 5).
+* ``braked`` — the friction brakes' force reference (the addition ``friction_brakes``).
 
 Every form reads the measured bus demand :math:`P_{req} = u_{bus}\\,i_{load}` and the states
 of charge, and returns the bus-side power references of the sources.  `make_strategy` sets one
-up for a configuration of the truck, its cycle averages designed from the demand
-(`design_averages`); `with_force_split` adds the constant force split of the two drive
-lines, so that one block feeds both couplings of the control.
+up for a configuration of the truck and a mode (`models.truck.plant.TruckSpec.strategy`), its
+cycle averages designed from the demand (`design_averages`); `with_force_split` adds the
+constant force split of the two drive lines, so that one block feeds both couplings of the
+control.
 
-Rules as written in section 4.1 (Figures 8–9 are not in the text):
+Modes.  ``TruckSpec(strategy="paper")`` (``--set strategy=paper``): rules 1–3 below and
+nothing else.  ``strategy="limits"`` (the default): the same rules with every addition below
+on.  Each addition is a field of `TruckSpec` (on, off, or None for the mode's default), so
+any mix can be run; `models.truck.plant.ADDITIONS` lists them with their reasons.
+
+Rules as written in section 4.1 (Figures 8–9 are not in the text); the numbering is this
+project's (the paper numbers the fuel cell's rule 1 and bullets the rest):
 
 1. The fuel cell starts when :math:`P_{req}` exceeds the cycle's average demand
    :math:`\\bar P_{req}`; from then on it delivers the Butterworth low-pass-filtered
-   demand, :math:`P_{fc} = P_{low\\text{-}pass\\_req}`.
+   demand, :math:`P_{fc} = P_{low\\text{-}pass\\_req}`, within the stack's range
+   (0 … its largest bus power).
 2. :math:`P_{bat\\_cap} = P_{req} - P_{fc}`.  When it is positive: USOC below 0.4 → the
    battery delivers all of it; otherwise, above the average hybrid demand
    :math:`\\bar P_{bat\\_cap}` the battery takes 2/5 and the ultracapacitor 3/5, below it the
    ultracapacitor takes all.  When it is negative (braking, or the fuel cell above the
    demand): USOC above 0.8 → all of it charges the battery, otherwise the ultracapacitor.
-3. Two sources: the battery delivers or absorbs all of :math:`P_{bat\\_cap}`.
+3. Two sources (section 4.2's counterpart): the battery delivers or absorbs all of
+   :math:`P_{bat\\_cap}`.
 
 Readings made where the text is silent (also in `models.truck.plant`):
 
@@ -35,68 +42,69 @@ Readings made where the text is silent (also in `models.truck.plant`):
   energy the fuel cell has to supply per second); :math:`\\bar P_{bat\\_cap}` is the mean of
   the positive part of :math:`P_{bat\\_cap}` over the instants where it is positive,
   computed beforehand from the cycle's demand with the same fuel-cell rule (`design`).
-* Once started the fuel cell is not stopped within a run (no start–stop cycle, Table 2)
-  and is held between :math:`5\\,\\%` of its maximum power (below which Table 2 counts it as
-  idling) and the largest bus power the stack of Table 1 can deliver.
-* Saturation: a storage outside its SOC window or power limit passes the rest to the
-  other storage, then to the fuel cell's margin; what no source can take within its
-  limits is reported as ``p_short`` (positive: demand beyond the limits; negative: braking
-  power beyond them) and integrated in ``e_short_pos`` / ``e_short_neg``.  Under these
-  rules alone it is still delivered — by the battery beyond its limits when there is one
-  (it is the branch that takes the rest of the bus current, the fuel cell and the
+* Once started the fuel cell is not stopped within a run (no start–stop cycle, Table 2).
+* What lies beyond a storage's SOC window or power limit is reported as ``p_short``
+  (positive: demand beyond the limits; negative: braking power beyond them) and integrated
+  in ``e_short_pos`` / ``e_short_neg``.  It is still delivered — by the battery when there
+  is one (it is the branch that takes the rest of the bus current, the fuel cell and the
   ultracapacitor following their references), otherwise (no battery trailer) by the
   ultracapacitor — so no energy is lost silently: the report says how much was taken
-  beyond the limits.  The added rules below keep it near zero.
+  beyond the limits.
 
-Added rules, which keep the limits (``TruckSpec.keep_limits``, the default; without it the
-rules above alone run, as the paper states them):
+Additions (each a `TruckSpec` field, all on in the mode ``limits``, all off in ``paper``):
 
-1. *SOC envelopes.*  A storage's discharge limit falls linearly to zero over the last
-   ``soc_band`` (0.02) above its lower SOC limit and is zero over the last quarter of that
-   band; its charge limit likewise below the upper limit (`envelope`).  Why: as switches
-   the limits chatter at the strategy's 0.1 s sample, and the battery, which takes the rest
-   of the bus current, overshoots them by what the speed loop's transients ask within one
-   sample; the quarter band left (0.005 of SOC) absorbs that overshoot.  The paper's
-   thresholds 0.4 / 0.8 on USOC (rule 2) are unchanged; the envelope acts on USOCmin /
-   USOCmax (Table 7) and BSOCmin / BSOCmax (Table 6).
-2. *Speed governor.*  The strategy supplies the vehicle's speed reference: the profile
-   (C-WTVC) where the sources can give the power it needs within their limits, and
-   otherwise the speed the available power reaches (`govern`), with the available power
-   the fuel cell's maximum plus the storages' envelopes of rule 1, times a planning margin
-   (0.95) left to the speed loop.  Why: the paper's strategy has no answer when the
-   demand exceeds what the sources can give within their limits (on C-WTVC's motorway part
-   the stack of Table 1 gives 92.8 kW at the bus and the demand is higher for minutes);
-   a vehicle that does not take energy it does not have falls behind its cycle.  The
-   governor integrates how far (``x_behind``, m) and how long (``t_limited``, s).
-3. What the speed loop's transients still ask beyond the envelopes is reported as
-   ``p_short`` and delivered by the battery, as above (by the ultracapacitor without it).
-4. *The fuel cell + ultracapacitor form* (an ordinary trailer, or none: ``has_battery``
-   False).  The paper's rules give the battery a part (2/5 above the average hybrid demand,
-   all of it below USOC 0.4, all the negative part above USOC 0.8); without a battery that
-   part goes to the running fuel cell within its window (floor … maximum), not to the
-   ultracapacitor; the ultracapacitor discharges down to the rule's 0.4 (its envelope's
-   floor), not to Table 7's 0.25, and the governor counts its power down to there; the
-   stack also starts (rule 1's latch) when the demand exceeds what the ultracapacitor
-   alone can give within its limits.  Why: the ultracapacitor is then the branch that
-   takes the rest of the bus current (every transient of the speed loop and of the
-   stack), and its converter's inductor current is the bus current over its ratio
-   :math:`m = u_c / u_{bus}`.  Under the paper's rules the battery's part spilled to it:
-   with a loaded trailer it carried all the motorway demand the low-pass stack did not,
-   fell below USOC 0.35 (u_c 70 V, m 0.16, 800 A) within 35 s, a current step then drove
-   its converter's ratio to zero (the current loop's voltage at its lower limit: the
-   headroom is u_c itself) and the bus collapsed (to −10⁸ V), at 0.5 ms as at 2.5 ms.  Held at USOC ≥ 0.4 (m ≥ 0.2) with the stack carrying the
-   demand, the bus holds (407.8–409.5 V on a 4 km motorway piece at 80 km/h) and the
-   vehicle falls behind to the speed the stack holds (66.8 km/h with an 18 t combination).
-5. *Friction brakes* (``with_brakes``; the plant has them with ``keep_limits``): the
-   braking force the storages cannot take within their charge envelopes goes to the
-   brakes, :math:`F_{fb} = \\min(F_{dem} + F_{regen}, 0)` with :math:`F_{regen}` the force
-   whose power at the bus is ``regen_margin`` (0.9) of what the storages can take
-   (`friction_force`).  ``F_dem`` is the force reference of the wheels and brakes together
-   (the braking distribution at ``brakes``, as in ``models.gallery.bev_pmsm``); the traction
-   path takes the rest.  The brakes' energy is ``e_friction`` (and the audit's loss of
-   ``fb``).  Why: there was no friction brake, and the battery, which takes the rest of
-   the bus current, absorbed the braking power beyond its charge limit (590 kJ over C-WTVC
-   for the two-source truck), beyond its limits.
+* ``idle_floor``: once on, the stack is held at or above 5 % of 130 kW, below which
+  Table 2 counts it as idling (``p_fc_min``; 0 without it).
+* ``saturation``: a storage outside its SOC window or power limit passes the rest to the
+  other storage, then to the fuel cell's margin (`split_three`, `split_two`); only what
+  none can take is ``p_short``.  Why: under the rules alone the battery took 8.88 MJ
+  beyond its limits over C-WTVC (BSOC down to 0.309).
+* ``soc_envelopes``: a storage's discharge limit falls linearly to zero over the last
+  ``soc_band`` (0.02) above its lower SOC limit and is zero over the last quarter of that
+  band; its charge limit likewise below the upper limit (`envelope`).  Why: as switches
+  the limits chatter at the strategy's 0.1 s sample, and the battery, which takes the rest
+  of the bus current, overshoots them by what the speed loop's transients ask within one
+  sample; the quarter band left (0.005 of SOC) absorbs that overshoot.  The paper's
+  thresholds 0.4 / 0.8 on USOC (rule 2) are unchanged; the envelope acts on USOCmin /
+  USOCmax (Table 7) and BSOCmin / BSOCmax (Table 6).  Off: switches at the limits.
+* ``governor``: the strategy supplies the vehicle's speed reference: the profile (C-WTVC)
+  where the sources can give the power it needs within their limits, and otherwise the
+  speed the available power reaches (`govern`), with the available power the fuel cell's
+  maximum plus the storages' envelopes, times a planning margin (0.95) left to the speed
+  loop.  Why: the paper's strategy has no answer when the demand exceeds what the sources
+  can give within their limits (on C-WTVC's motorway part the stack of Table 1 gives
+  92.8 kW at the bus and the demand is higher for minutes); a vehicle that does not take
+  energy it does not have falls behind its cycle.  The governor integrates how far
+  (``x_behind``, m) and how long (``t_limited``, s).  What the speed loop's transients
+  still ask beyond the envelopes is ``p_short``, delivered by the battery as above.
+* ``fcuc_rule``, *the fuel cell + ultracapacitor form* (an ordinary trailer, or none:
+  ``has_battery`` False).  The paper's rules give the battery a part (2/5 above the
+  average hybrid demand, all of it below USOC 0.4, all the negative part above USOC 0.8);
+  without a battery that part goes to the running fuel cell within its window (floor …
+  maximum), not to the ultracapacitor; the ultracapacitor discharges down to the rule's
+  0.4 (its envelope's floor), not to Table 7's 0.25, and the governor counts its power
+  down to there; the stack also starts (rule 1's latch) when the demand exceeds what the
+  ultracapacitor alone can give within its limits.  Why: the ultracapacitor is then the
+  branch that takes the rest of the bus current (every transient of the speed loop and of
+  the stack), and its converter's inductor current is the bus current over its ratio
+  :math:`m = u_c / u_{bus}`.  Under the paper's rules the battery's part spilled to it:
+  with a loaded trailer it carried all the motorway demand the low-pass stack did not,
+  fell below USOC 0.35 (u_c 70 V, m 0.16, 800 A) within 35 s, a current step then drove
+  its converter's ratio to zero (the current loop's voltage at its lower limit: the
+  headroom is u_c itself) and the bus collapsed (to −10⁸ V), at 0.5 ms as at 2.5 ms.  Held
+  at USOC ≥ 0.4 (m ≥ 0.2) with the stack carrying the demand, the bus holds (407.8–409.5 V
+  on a 4 km motorway piece at 80 km/h) and the vehicle falls behind to the speed the stack
+  holds (66.8 km/h with an 18 t combination).
+* ``friction_brakes`` (``with_brakes``; the plant has them with this addition): the
+  braking force the storages cannot take within their charge envelopes goes to the
+  brakes, :math:`F_{fb} = \\min(F_{dem} + F_{regen}, 0)` with :math:`F_{regen}` the force
+  whose power at the bus is ``regen_margin`` (0.9) of what the storages can take
+  (`friction_force`).  ``F_dem`` is the force reference of the wheels and brakes together
+  (the braking distribution at ``brakes``, as in ``models.gallery.bev_pmsm``); the traction
+  path takes the rest.  The brakes' energy is ``e_friction`` (and the audit's loss of
+  ``fb``).  Why: without friction brakes the battery, which takes the rest of the bus
+  current, absorbed the braking power beyond its charge limit (590 kJ over C-WTVC for the
+  two-source truck), beyond its limits.
 
 Filter: second-order Butterworth (`scipy.signal.butter`), transposed direct form II in
 the discrete states ``z1, z2``, sampled every ``sample_time``:
@@ -163,7 +171,7 @@ def envelope(soc, soc_min, soc_max, band, p_dis, p_ch):
     """Power envelope ``(discharge limit, -charge limit)`` of a storage at ``soc`` [W].
 
     ``band = 0``: the limits of section 4.1 as switches, full power on the allowed side of
-    each SOC limit and none past it.  ``band > 0`` (added rule 1, see the module docstring):
+    each SOC limit and none past it.  ``band > 0`` (the addition ``soc_envelopes``, module docstring):
     the limit falls linearly to zero over the last ``band`` before each SOC limit and is
     zero over its last quarter,
 
@@ -184,7 +192,7 @@ def envelope(soc, soc_min, soc_max, band, p_dis, p_ch):
 @numba.njit(cache=False)
 def split_three(p_req, p_fc0, usoc, bsoc, fc_on, p_avg_hyb, bat_share, usoc_low, usoc_high,
                 usoc_min, usoc_max, bsoc_min, bsoc_max, p_cap_max, p_bat_dis, p_bat_ch, p_fc_max, has_bat,
-                band=0.0, p_fc_min=0.0):
+                band=0.0, p_fc_min=0.0, saturate=1.0, fcuc=0.0):
     # p_cap_max is the power limit at the present USOC (a current limit times u_c)
     """The three-source rules with saturation; returns ``(p_fc, p_bat, p_cap, p_short)`` [W].
 
@@ -194,10 +202,14 @@ def split_three(p_req, p_fc0, usoc, bsoc, fc_on, p_avg_hyb, bat_share, usoc_low,
     one (it holds the energy; the ultracapacitor, the bus slack, would collapse) and
     returned as ``p_short``.
 
-    Without the battery and with the limits kept (``band > 0``, added rule 4 of the module
+    Without the battery and with ``fcuc`` (the addition ``fcuc_rule`` of the module
     docstring) the part the rules give the battery goes to the running fuel cell, within
     ``[p_fc_min, p_fc_max]``, and the ultracapacitor discharges down to ``usoc_low``, not
     ``usoc_min``.
+
+    ``saturate = 0`` (the paper mode): no cascade, each source gets what rules 1–2 give it
+    (the battery's part to nobody without a battery: the ultracapacitor, the bus's slack,
+    takes it); ``p_short`` is then what lies beyond the storages' limits in those parts.
     """
     hyb = p_req - p_fc0
     if hyb > 0.0:
@@ -214,12 +226,17 @@ def split_three(p_req, p_fc0, usoc, bsoc, fc_on, p_avg_hyb, bat_share, usoc_low,
             bat, cap = 0.0, hyb
     fc = p_fc0
     cap_floor = usoc_min
-    if has_bat < 0.5 and band > 0.0:
+    if has_bat < 0.5 and fcuc > 0.5:
         cap_floor = usoc_low
         if fc_on > 0.5:
             fc, bat = _headroom(fc + bat, p_fc_min, p_fc_max)
     cap_hi, cap_lo = envelope(usoc, cap_floor, usoc_max, band, p_cap_max, p_cap_max)
     bat_hi, bat_lo = envelope(bsoc, bsoc_min, bsoc_max, band, p_bat_dis, p_bat_ch)
+    if saturate < 0.5:
+        short = bat - _headroom(bat, bat_lo, bat_hi)[0] + cap - _headroom(cap, cap_lo, cap_hi)[0]
+        if has_bat < 0.5:
+            bat = 0.0
+        return fc, bat, cap, short
     bat, rest = _headroom(bat, bat_lo, bat_hi)
     cap, rest = _headroom(cap + rest, cap_lo, cap_hi)
     bat, rest = _headroom(bat + rest, bat_lo, bat_hi)
@@ -231,17 +248,24 @@ def split_three(p_req, p_fc0, usoc, bsoc, fc_on, p_avg_hyb, bat_share, usoc_low,
 
 
 @numba.njit(cache=False)
-def split_two(p_req, p_fc0, bsoc, fc_on, bsoc_min, bsoc_max, p_bat_dis, p_bat_ch, p_fc_max, band=0.0):
-    """The two-source rule with saturation; returns ``(p_fc, p_bat, p_short)`` [W]."""
+def split_two(p_req, p_fc0, bsoc, fc_on, bsoc_min, bsoc_max, p_bat_dis, p_bat_ch, p_fc_max, band=0.0,
+              saturate=1.0):
+    """The two-source rule with saturation; returns ``(p_fc, p_bat, p_short)`` [W].
+
+    ``saturate = 0`` (the paper mode): the battery gets all of :math:`P_{req} - P_{fc}` and
+    ``p_short`` is the part of it beyond the battery's limits.
+    """
     bat_hi, bat_lo = envelope(bsoc, bsoc_min, bsoc_max, band, p_bat_dis, p_bat_ch)
     bat, rest = _headroom(p_req - p_fc0, bat_lo, bat_hi)
     fc = p_fc0
+    if saturate < 0.5:
+        return fc, bat + rest, rest
     if fc_on > 0.5:
         fc, rest = _headroom(fc + rest, 0.0, p_fc_max)
     return fc, bat, rest
 
 
-# --- added rule 2: the speed governor -------------------------------------------------------
+# --- the addition governor: the speed governor -------------------------------------------------------
 @numba.njit(cache=False)
 def govern(v_gov, v_ahead, sample_time, p_avail, mass, f_roll, k_aero, eta, v_eps):
     """Next speed reference and whether the sources limit it: ``(v_next, limited)``.
@@ -262,7 +286,7 @@ def govern(v_gov, v_ahead, sample_time, p_avail, mass, f_roll, k_aero, eta, v_ep
     return v_free, 1.0
 
 
-# --- added rule 5: the braking distribution ----------------------------------------------------
+# --- the addition friction_brakes: the braking distribution ----------------------------------------------------
 @numba.njit(cache=False)
 def friction_force(f_dem, v, p_absorb, eta, margin, v_eps, f_max):
     """Friction-brake force reference [N] (<= 0): the braking force the storages cannot take.
@@ -283,10 +307,10 @@ def friction_force(f_dem, v, p_absorb, eta, margin, v_eps, f_max):
 # --- the splits and limits read from the block's parameters ---------------------------------
 @numba.njit(cache=False)
 def _cap_discharge(p, usoc):
-    """Discharge limit of the ultracapacitor at ``usoc`` [W]: down to USOCmin with the battery,
-    down to the 0.4 rule without it (added rule 4)."""
+    """Discharge limit of the ultracapacitor at ``usoc`` [W]: down to USOCmin, or down to the
+    0.4 rule without the battery under the addition ``fcuc_rule``."""
     p_cap_max = p.i_cap_max * p.u_cap_max * max(usoc, 0.0)
-    floor = p.usoc_min if p.has_battery > 0.5 else p.usoc_low
+    floor = p.usoc_low if p.has_battery < 0.5 and p.fcuc_rule else p.usoc_min
     return envelope(usoc, floor, p.usoc_max, p.soc_band, p_cap_max, p_cap_max)[0]
 
 
@@ -297,13 +321,14 @@ def _three(p, p_req, p_fc_rule, usoc, bsoc, fc_on):
     bat_ch = p.p_bat_ch if p.has_battery > 0.5 else 0.0
     return split_three(p_req, p_fc_rule, usoc, bsoc, fc_on, p.p_avg_hyb, p.bat_share, p.usoc_low,
                        p.usoc_high, p.usoc_min, p.usoc_max, p.bsoc_min, p.bsoc_max, p_cap_max,
-                       bat_dis, bat_ch, p.p_fc_max, p.has_battery, p.soc_band, p.p_fc_min)
+                       bat_dis, bat_ch, p.p_fc_max, p.has_battery, p.soc_band, p.p_fc_min, p.saturate,
+                       p.fcuc_rule)
 
 
 @numba.njit(cache=False)
 def _two(p, p_req, p_fc_rule, bsoc, fc_on):
     return split_two(p_req, p_fc_rule, bsoc, fc_on, p.bsoc_min, p.bsoc_max, p.p_bat_dis, p.p_bat_ch,
-                     p.p_fc_max, p.soc_band)
+                     p.p_fc_max, p.soc_band, p.saturate)
 
 
 @numba.njit(cache=False)
@@ -354,9 +379,9 @@ def _next_fc_on(p, fc_on, p_req):
 def _next_fc_on_three(p, fc_on, p_req, usoc=1.0):
     if fc_on > 0.5 or p_req > p.p_avg:
         return 1.0
-    # added rule 4: without the battery the stack also starts when the demand exceeds
-    # what the ultracapacitor alone can give within its limits
-    if p.has_battery < 0.5 and p.soc_band > 0.0 and p_req > _cap_discharge(p, usoc):
+    # the addition fcuc_rule: without the battery the stack also starts when the demand
+    # exceeds what the ultracapacitor alone can give within its limits
+    if p.has_battery < 0.5 and p.fcuc_rule and p_req > _cap_discharge(p, usoc):
         return 1.0
     return 0.0
 
@@ -412,7 +437,7 @@ def _p_short_two(p, p_req, p_fc_rule, bsoc, fc_on):
     return _two(p, p_req, p_fc_rule, bsoc, fc_on)[2]
 
 
-# added rule 2: the speed governor
+# the addition governor
 def _p_avail_three(p, usoc, bsoc):
     cap = _cap_discharge(p, usoc)
     bat = 0.0
@@ -468,7 +493,7 @@ def _k_tl(p):
     return p.k_tl
 
 
-# added rule 5: the friction brakes
+# the addition friction_brakes
 def _p_absorb_three(p, usoc, bsoc):
     return _absorb_three(p, usoc, bsoc)
 
@@ -492,7 +517,7 @@ THREE, TWO = 3, 2
 #: their defaults, a part that is on needs those in ``_REQUIRED`` given.
 _PART_FIELDS = {
     "sources": ("p_avg_hyb", "bat_share", "usoc_low", "usoc_high", "usoc_min", "usoc_max", "i_cap_max",
-                "u_cap_max", "has_battery"),
+                "u_cap_max", "has_battery", "fcuc_rule"),
     "governed": ("mass", "f_roll", "k_aero", "eta_drive", "margin", "v_eps"),
     "force_split": ("k_tr", "k_tl"),
     "braked": ("eta_regen", "regen_margin", "v_regen_eps", "f_fb_max"),
@@ -604,14 +629,14 @@ class TruckStrategy(RuleBasedStrategy):
 
     * ``sources`` — the split of the hybrid demand: ``3``, fuel cell + ultracapacitor +
       battery (the proposed truck; ``has_battery=False``: the tractor alone or an ordinary
-      trailer, added rule 4), outputs ``p_fc_ref``, ``p_bat_ref``, ``p_cap_ref``,
+      trailer, the addition fcuc_rule), outputs ``p_fc_ref``, ``p_bat_ref``, ``p_cap_ref``,
       ``p_short``; ``2``, fuel cell + battery (section 4.2's counterpart), without
       ``p_cap_ref``.  Both satisfy :math:`P_{fc} + P_{bat} + P_{cap} + P_{short} = P_{req}`;
-    * ``governed`` — the speed governor (added rule 2): the block supplies the reference of
+    * ``governed`` — the speed governor (the addition governor): the block supplies the reference of
       ``chassis.v``;
     * ``force_split`` — the block supplies the wheel coupling's constant force split
       (``k_tr``, ``k_tl``), so that one block feeds both couplings of the control;
-    * ``braked`` — the block supplies the friction brakes' force reference (added rule 5).
+    * ``braked`` — the block supplies the friction brakes' force reference (the addition friction_brakes).
 
     Model files name it ``TruckStrategy`` whatever its parts: the parts are parameters, and
     the block read back holds the same ones.  `make_strategy`, `with_force_split` and
@@ -637,12 +662,15 @@ class TruckStrategy(RuleBasedStrategy):
         sources: Literal[2, 3] = Field(THREE, description="sources the hybrid demand is split between: 3, fuel cell "
                                        "+ ultracapacitor + battery (section 4.1); 2, fuel cell + battery (section 4.2) "
                                        "[-]")
-        governed: bool = Field(False, description="the speed governor (added rule 2): the block supplies the speed "
+        governed: bool = Field(False, description="the speed governor (the addition governor): the block supplies the speed "
                                "reference of chassis.v")
         force_split: bool = Field(False, description="the block supplies the wheel coupling's force split k_tr, k_tl "
                                   "(a trailer hooked)")
-        braked: bool = Field(False, description="the block supplies the friction brakes' force reference (added "
-                             "rule 5)")
+        braked: bool = Field(False, description="the block supplies the friction brakes' force reference (the "
+                             "addition friction_brakes)")
+        saturate: bool = Field(True, description="the addition 'saturation': a storage outside its SOC window or "
+                               "power limit passes the rest to the other and to the stack's margin (False: the paper "
+                               "mode, each source gets what rules 1-3 give it)")
         # rule 1 and the limits of both splits
         p_avg: float = Field(description="average bus demand of the cycle, start threshold of the fuel cell [W]")
         p_fc_min: float = Field(6.5e3, ge=0, description="fuel-cell power floor once started (5 % of 130 kW) [W]")
@@ -671,6 +699,8 @@ class TruckStrategy(RuleBasedStrategy):
         u_cap_max: float = Field(0.0, ge=0, description="ultracapacitor pack maximum voltage u_c,max; needed with "
                                  "sources=3 [V]")
         has_battery: bool = Field(True, description="False once the trailer and its battery are unhooked (sources=3)")
+        fcuc_rule: bool = Field(False, description="the addition 'fcuc_rule' (sources=3, acting without the battery): "
+                                "the battery's part to the stack, the ultracapacitor down to usoc_low")
         # the speed governor (governed=True)
         mass: float = Field(0.0, ge=0, description="vehicle mass of the governor's road model; needed with "
                             "governed [kg]")
@@ -832,25 +862,29 @@ def make_strategy(cfg: Configuration, spec: TruckSpec, t, p_req, name: str = "em
                   trailer_mass: float | None = None) -> TruckStrategy:
     """The strategy block of ``cfg``, its averages designed from the demand ``(t, p_req)``.
 
-    Three sources with the ultracapacitor, two without.  With ``spec.keep_limits`` and a
-    speed profile ``speed = (times [s], speeds [m/s])`` the block holds the governor
-    (``governed``): it keeps the storages' SOC limits and supplies the vehicle's speed
-    reference; ``trailer_mass`` is the trailer of its road model (the loaded trailer by
+    Three sources with the ultracapacitor, two without.  The additions on in ``spec``
+    (`models.truck.plant.TruckSpec.additions`) set its parameters: ``idle_floor`` the stack's
+    floor ``p_fc_min`` (0 without it), ``saturation`` the cascade (``saturate``),
+    ``soc_envelopes`` the ``soc_band`` (0: switches), ``fcuc_rule`` its rule without the
+    battery; with ``governor`` and a speed profile ``speed = (times [s], speeds [m/s])`` the
+    block holds the governor (``governed``) and supplies the vehicle's speed reference;
+    ``trailer_mass`` is the trailer of its road model (the loaded trailer by
     default, 0 without one).  The force split and the brakes are added by
     `with_force_split` and `with_brakes`.
     """
+    adds = spec.additions()
     p_fc_max = fc_bus_power_max(spec)
-    p_fc_min = spec.fc_floor * spec.fc_p_max_table2
+    p_fc_min = spec.fc_floor * spec.fc_p_max_table2 if adds["idle_floor"] else 0.0
     avg = design_averages(t, p_req, spec.cutoff_hz, p_fc_min, p_fc_max)
     bat = LithiumPack("bat")
     u_nom = 3.6 * bat.params.n_series
     common = dict(p_avg=avg["p_avg"], p_fc_min=p_fc_min, p_fc_max=p_fc_max, bsoc_min=spec.bsoc_min,
                   bsoc_max=spec.bsoc_max, p_bat_dis=spec.bat_c_dis * bat.capacity_ah * u_nom * spec.dcdc_efficiency,
                   p_bat_ch=spec.bat_c_ch * bat.capacity_ah * u_nom / spec.dcdc_efficiency,
-                  **TruckStrategy.filter_params(spec.cutoff_hz, SAMPLE_TIME))
-    if spec.keep_limits:
+                  saturate=adds["saturation"], **TruckStrategy.filter_params(spec.cutoff_hz, SAMPLE_TIME))
+    if adds["soc_envelopes"]:
         common["soc_band"] = spec.soc_band
-    if spec.keep_limits and speed:
+    if adds["governor"] and speed:
         if trailer_mass is None:
             trailer_mass = spec.m_trailer_loaded if cfg.trailer else 0.0
         m = spec.m_tractor + trailer_mass
@@ -861,7 +895,7 @@ def make_strategy(cfg: Configuration, spec: TruckSpec, t, p_req, name: str = "em
         uc = UltracapacitorPack("uc")
         return TruckStrategy(name, sources=THREE, p_avg_hyb=avg["p_avg_hyb"], usoc_min=spec.usoc_min,
                              usoc_max=spec.usoc_max, i_cap_max=spec.uc_i_max, u_cap_max=uc.u_max,
-                             has_battery=cfg.battery, **common)
+                             has_battery=cfg.battery, fcuc_rule=adds["fcuc_rule"], **common)
     return TruckStrategy(name, sources=TWO, **common)
 
 
@@ -886,9 +920,9 @@ def with_force_split(strategy: TruckStrategy, ratios: dict[str, float] | None) -
 
 
 def with_brakes(strategy: TruckStrategy, spec: TruckSpec) -> TruckStrategy:
-    """``strategy`` also supplying the friction brakes' force reference (added rule 5, the part ``braked``).
+    """``strategy`` also supplying the friction brakes' force reference (the addition friction_brakes, the part ``braked``).
 
-    For a plant with friction brakes (``TruckSpec.keep_limits``): the braking force the
+    For a plant with friction brakes (the addition ``TruckSpec.friction_brakes``): the braking force the
     storages and the fuel cell's margin cannot take within their limits goes to the brakes.
     """
     if "F_fb" in strategy.supplies:

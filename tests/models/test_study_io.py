@@ -128,7 +128,7 @@ def test_control_options_are_derive_control_arguments_in_both_models():
     accepted = set(inspect.signature(derive_control).parameters) - {"graph"}
     cycle = wltc_class3b().truncated(20.0)
     # the truck under section 4.1's rules alone takes the cycle as its reference table
-    paper_rules = build_plant(Configuration(), TruckSpec(keep_limits=False))
+    paper_rules = build_plant(Configuration(), TruckSpec(strategy="paper"))
     for options, plant in ((fchev_options, fchev_plant()), (truck_options, paper_rules)):
         assert list(inspect.signature(options).parameters)[:2] == ["plant", "cycle"]
         at_run_time = options(plant)

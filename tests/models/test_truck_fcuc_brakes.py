@@ -16,10 +16,10 @@ from emr.quasistatic import quasi_static
 FCUC = Configuration(trailer=True, battery=False, ultracap=True)
 
 
-def rules(p_req, p_fc, usoc, fc_on=1.0, band=0.02, avg=50e3, p_cap_max=120e3):
+def rules(p_req, p_fc, usoc, fc_on=1.0, band=0.02, avg=50e3, p_cap_max=120e3, fcuc=1.0):
     # the block without a battery: its limits are zero
     return split_three(p_req, p_fc, usoc, 0.6, fc_on, avg, 0.4, 0.4, 0.8, 0.25, 0.9, 0.4, 0.8, p_cap_max,
-                       0.0, 0.0, 92e3, 0.0, band, 6.5e3)
+                       0.0, 0.0, 92e3, 0.0, band, 6.5e3, 1.0, fcuc)
 
 
 # --- the rules, without simulation -------------------------------------------------------------------
@@ -35,8 +35,8 @@ def test_without_battery_the_fuel_cell_takes_the_battery_part():
     # braking above USOC 0.8: the fuel cell goes down to its floor, the ultracapacitor takes the rest
     fc, bat, cap, short = rules(-30e3, 40e3, 0.85)
     assert fc == pytest.approx(6.5e3) and cap == pytest.approx(-36.5e3) and short == 0.0
-    # the paper's rules (band 0): the battery's part spills to the ultracapacitor, down to USOCmin
-    fc, bat, cap, short = rules(140e3, 40e3, 0.39, band=0.0)
+    # without the addition fcuc_rule: the battery's part spills to the ultracapacitor, down to USOCmin
+    fc, bat, cap, short = rules(140e3, 40e3, 0.39, band=0.0, fcuc=0.0)
     assert fc == 40e3 and cap == pytest.approx(100e3)
 
 
@@ -49,9 +49,10 @@ def test_friction_force_takes_what_the_storages_cannot():
     assert friction_force(-1e6, 20.0, 0.0, 0.92, 0.9, 1.0, 1.5e5) == -1.5e5      # the brakes' largest force
 
 
-def test_the_brakes_are_on_the_plant_only_when_the_limits_are_kept():
+def test_the_brakes_are_on_the_plant_only_with_the_addition_friction_brakes():
     for cfg in (Configuration(), Configuration(ultracap=False), FCUC, Configuration(trailer=False, battery=False)):
-        kept, paper = build_plant(cfg, TruckSpec()), build_plant(cfg, TruckSpec(keep_limits=False))
+        kept, paper = build_plant(cfg, TruckSpec()), build_plant(cfg, TruckSpec(strategy="paper"))
+        assert set(build_plant(cfg, TruckSpec(friction_brakes=False)).elements) == set(paper.elements)
         assert {"fb", "brakes"} <= set(kept.elements)
         assert set(kept.elements) - set(paper.elements) == {"fb", "brakes"}
         assert kept.problems() == []

@@ -49,13 +49,15 @@ def test_the_paper_rules_stay_reachable():
     c = cyc or wltc_class3b()
     t, p = cycle_demand(c)
     profile = (c.time_s, c.speed_ms)
-    old = make_strategy(Configuration(), TruckSpec(keep_limits=False), t, p, speed=profile)
+    old = make_strategy(Configuration(), TruckSpec(strategy="paper"), t, p, speed=profile)
     plain = {"sources": 3, "has_battery": True, "governed": False, "force_split": False, "braked": False}
     assert type(old) is TruckStrategy and old.parts == plain and old.params.soc_band == 0.0
+    # rules 1-3 and nothing else: no cascade, no floor, no rule of the fuel cell + ultracapacitor form
+    assert not old.params.saturate and old.params.p_fc_min == 0.0 and not old.params.fcuc_rule
     new = make_strategy(Configuration(), TruckSpec(), t, p, speed=profile)
     assert new.parts == {**plain, "governed": True} and new.params.soc_band == 0.02
     assert new.supplies["v_ref"] == "reference:chassis.v"
-    two = make_strategy(Configuration(ultracap=False), TruckSpec(keep_limits=False), t, p)
+    two = make_strategy(Configuration(ultracap=False), TruckSpec(strategy="paper"), t, p)
     assert type(two) is TruckStrategy and two.parts == {**plain, "sources": 2}
 
 

@@ -49,7 +49,7 @@ def block(sources=3, has_battery=True, governed=False, force_split=False, braked
     # the SOC band of the limits kept whenever a part of the kept limits is there, as the studies do
     args = dict(LIMITS, sources=sources, soc_band=0.02 if governed or braked else 0.0)
     if sources == 3:
-        args.update(THREE, has_battery=has_battery)
+        args.update(THREE, has_battery=has_battery, fcuc_rule=governed or braked)
     if governed:
         args.update(GOVERNOR, governed=True)
     if force_split:
@@ -129,7 +129,6 @@ P_CAP = 1500.0 * 205.2 * 0.6          # the ultracapacitor's power limit at USOC
 def test_rule_outputs_by_hand(combination):
     sources, has_battery, governed, force_split, braked = combination
     b = block(*combination)
-    band = b.params.soc_band
     assert rule(b, "p_req", **POINT) == 400.0 * 250.0
     assert rule(b, "p_fc_rule", **POINT) == 40e3 and rule(b, "p_fc_rule", **{**POINT, "fc_on": 0.0}) == 0.0
     assert rule(b, "next_fc_on", **{**POINT, "fc_on": 0.0, "p_req": 58e3}) == 1.0      # above p_avg = 57 kW
@@ -140,8 +139,8 @@ def test_rule_outputs_by_hand(combination):
         expected = (40e3, 60e3)                         # the battery takes all of it
     elif has_battery:
         expected = (40e3, 0.4 * 60e3, 0.6 * 60e3)       # 2/5 battery, 3/5 ultracapacitor
-    elif band > 0.0:
-        expected = (40e3 + 0.4 * 60e3, 0.0, 0.6 * 60e3)   # added rule 4: the battery's part to the stack
+    elif b.params.fcuc_rule:
+        expected = (40e3 + 0.4 * 60e3, 0.0, 0.6 * 60e3)   # the addition fcuc_rule: the battery's part to the stack
     else:
         expected = (40e3, 0.0, 60e3)                    # the paper's rules: the ultracapacitor takes it
     assert split == pytest.approx(expected, rel=1e-15, abs=1e-9)
@@ -245,7 +244,9 @@ OLD = {
     },
 }
 CASES = {"three_kept": (Configuration(), TruckSpec()),
-         "two_paper": (Configuration(ultracap=False), TruckSpec(keep_limits=False)),
+         # the former paper-rules setting: the cascade with switches, the stack's floor
+         "two_paper": (Configuration(ultracap=False), TruckSpec(soc_envelopes=False, governor=False, fcuc_rule=False,
+                                                                friction_brakes=False)),
          "tractor_kept": (Configuration(trailer=False, battery=False), TruckSpec())}
 COLUMNS = ("chassis.v", "C_bus.u", "ems.p_req", "ems.p_fc_ref", "ems.p_bat_ref", "ems.p_cap_ref", "ems.p_lp", "bat.soc",
            "uc.usoc", "ems.x_behind")
