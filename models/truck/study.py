@@ -70,21 +70,15 @@ def run_vehicle(cycle, cfg: Configuration, spec: TruckSpec | None = None, *, t_e
 #: The two readings of the stack compared side by side.
 READINGS = {"table1": "Table 1 stack", "scaled": "stack scaled to 130 kW"}
 
-#: Capacities the paper's Aheff may be normalised by [Ah]: one cell string (Table 6's
-#: 37 Ah cell), the pack (two strings in parallel).
-Q_STRING_AH = 37.0
-Q_PACK_AH = 74.0
+#: The modes of `compare_modes`: the paper's rules alone, the default (every addition), and the
+#: default without the governor, under which both trucks follow the whole cycle.
+COMPARE_MODES = {"paper": {"strategy": "paper"}, "limits": {}, "limits -governor": {"governor": False}}
 
 
 def reading_specs(spec: TruckSpec | None = None) -> dict[str, TruckSpec]:
     """``{"table1": spec, "scaled": spec with the stack scaled to Table 5's peak}`` (`READINGS`)."""
     spec = spec or TruckSpec()
     return {"table1": spec, "scaled": spec.scaled_stack()}
-
-
-def aheff_normalised(ah: float) -> dict:
-    """The Ah throughput as equivalent full cycles: over one cell string's 37 Ah and the pack's 74 Ah."""
-    return {"ah": ah, "per_string_37ah": ah / Q_STRING_AH, "per_pack_74ah": ah / Q_PACK_AH}
 
 
 def split_estimate_ah(cycle, spec: TruckSpec, t_end: float | None = None) -> dict:
@@ -131,17 +125,18 @@ def _explain(three: dict, two: dict, scaled: tuple[dict, dict] | None = None) ->
                  f"{three['mean_demand_kw']:.1f} kW, and above the {three['fc_stack_max_kw']:.1f} kW that Table 1's "
                  f"stack can deliver at all; here the stack delivers {three['mean_fc_power_kw']:.1f} kW on average: "
                  f"{three['c1_g']:.0f} g (eq. 15), {three['hydrogen_g']:.0f} g with the storages' equivalent (eq. 16)")
-    lines.append(f"- degradation: Kp·β·T = 1.47 × 0.01 %/h × {T / 3600:.2f} h = {1.47 * 0.01 * T / 3600:.5f} %, "
-                 "the paper's 0.0074 % — its figure is natural degradation alone (no start–stop counted, no idling, "
-                 f"no high power); here t1, n1, t2, t3 = {three['degradation_terms']['t1_h']:.4f} h, "
-                 f"{three['degradation_terms']['n1']}, {three['degradation_terms']['t2_h']:.4f} h, "
-                 f"{three['degradation_terms']['t3_h']:.4f} h")
+    lines += degradation_lines(three, two)
     for key, run in (("three_source", three), ("two_source", two)):
         ah = PAPER[key]["battery_aheff_ah"]
         lines.append(f"- Aheff ({key.replace('_', '-')}): {ah} Ah over {T:.0f} s means a mean |i_b| of at most "
                      f"{ah * 3600 / T:.2f} A ({ah * 3600 / T * 406.8 / 1e3:.2f} kW at 406.8 V); this model's battery "
                      f"carries {run['mean_abs_battery_current_a']:.1f} A on average, {run['battery_aheff_ah']:.1f} Ah "
-                     f"(BSOC {run['bsoc_start']:.2f} → {run['bsoc_end']:.3f}, lowest {run['bsoc_range'][0]:.3f})")
+                     f"by eq. (18) (BSOC {run['bsoc_start']:.2f} → {run['bsoc_end']:.3f}, lowest "
+                     f"{run['bsoc_range'][0]:.3f})")
+    lines.append("  the paper's Aheff values are not reproduced: no reading of eq. (18) on this pack gives them; "
+                 f"the reduction with the ultracapacitor is {aheff_reduction(three, two):.0f} % here, "
+                 f"{PAPER['aheff_reduction_pct']:.0f} % in the paper (the cut-off sweep, "
+                 "benchmarks/truck_cutoff_sweep.py, gives the reduction at each cut-off)")
     est = two.get("split_estimate_ah")
     if est:
         share = est["uncapped"] / est["capped"] * 100.0 if est["capped"] > 0 else 0.0
@@ -151,21 +146,6 @@ def _explain(three: dict, two: dict, scaled: tuple[dict, dict] | None = None) ->
                      f"{two['cutoff_hz']:g} Hz, the battery taking the rest) the two-source battery carries "
                      f"{est['capped']:.1f} Ah with the stack's cap and {est['uncapped']:.1f} Ah without it "
                      f"({share:.0f} % of it is the filter's split)")
-    for key, run in (("three_source", three), ("two_source", two)):
-        norm = aheff_normalised(run["battery_aheff_ah"])
-        lines.append(f"- Aheff as equivalent full cycles ({key.replace('_', '-')}): {run['battery_aheff_ah']:.2f} Ah "
-                     f"/ 37 Ah = {norm['per_string_37ah']:.3f}, / 74 Ah = {norm['per_pack_74ah']:.3f}, beside the "
-                     f"paper's {PAPER[key]['battery_aheff_ah']}")
-    fits = {}
-    for ref, q in (("per 37 Ah", Q_STRING_AH), ("per 74 Ah", Q_PACK_AH)):
-        fits[ref] = [run["battery_aheff_ah"] / q / PAPER[key]["battery_aheff_ah"]
-                     for key, run in (("three_source", three), ("two_source", two))]
-    near = [ref for ref, r in fits.items() if all(0.75 <= x <= 1.33 for x in r)]
-    lines.append("  ratio to the paper's figures (three-source, two-source): "
-                 + "; ".join(f"{ref} {r[0]:.2f}, {r[1]:.2f}" for ref, r in fits.items())
-                 + (f" — only the reading {' and '.join(near)} lands within 25 % of both: the paper's Aheff reads "
-                    "as equivalent full cycles of one 37 Ah cell string" if near == ["per 37 Ah"] else
-                    f" — readings within 25 % of both: {', '.join(near) or 'none'}"))
     for label, pair in (("Table 1 stack", (three, two)),) + ((("scaled stack", scaled),) if scaled else ()):
         for key, run in zip(("three-source", "two-source"), pair):
             if run.get("time_limited_s", 0.0) > 0.0:
@@ -176,34 +156,69 @@ def _explain(three: dict, two: dict, scaled: tuple[dict, dict] | None = None) ->
     return lines
 
 
-_KEYS = ("hydrogen_g", "fc_degradation_pct", "battery_aheff_ah")
+_KEYS = ("mode", "distance_km", "distance_deficit_m", "hydrogen_g", "h2_g_per_km", "fc_degradation_pct",
+         "battery_aheff_ah", "aheff_ah_per_km")
+
+
+def aheff_reduction(three: dict, two: dict) -> float:
+    """Reduction of the battery's Aheff with the ultracapacitor [%]: :math:`1 - Ah_3 / Ah_2`."""
+    a3, a2 = three["battery_aheff_ah"], two["battery_aheff_ah"]
+    return (1.0 - a3 / a2) * 100.0 if a2 > 0 else 0.0
+
+
+def degradation_lines(*runs: dict) -> list[str]:
+    """Eq. (19) term by term for each run, and why it reduces to :math:`K_p \\beta T` when it does.
+
+    For Table 1's stack every term but the natural one is zero by construction under the
+    default mode: the stack never stops once on (``n1``), the floor of ``idle_floor`` keeps it
+    above 5 % of 130 kW (``t1``), its 101.8 kW maximum is below 90 % of 130 kW (``t3``), and
+    the filter keeps its load changes below 10 % of 130 kW per second (``t2``).
+    """
+    c = tm.TABLE2
+    lines = []
+    for run in runs:
+        d = run["degradation_terms"]
+        natural = c["Kp"] * c["beta"] * d["duration_h"]
+        why = []
+        if d["n1"] == 0:
+            why.append("the stack never stops (n1 = 0)")
+        if d["t1_h"] == 0.0:
+            why.append("it stays above 5 % of 130 kW (t1 = 0" + (", the idle floor)" if run["additions"]["idle_floor"]
+                                                                   else ")"))
+        if d["t3_h"] == 0.0:
+            why.append(f"its {run['fc_stack_max_kw']:.1f} kW maximum " + ("is" if run["fc_stack_max_kw"] < 117.0
+                                                                          else "is not reached")
+                       + " below 90 % of 130 kW (t3 = 0)")
+        if d["t2_h"] == 0.0:
+            why.append("the filter keeps its load changes below 10 % of 130 kW per second (t2 = 0)")
+        reduces = d["n1"] == 0 and d["t1_h"] == 0.0 and d["t2_h"] == 0.0 and d["t3_h"] == 0.0
+        lines.append(f"- degradation ({run['mode']}, {run['fc_stack_max_kw']:.1f} kW stack): eq. (19) = "
+                     f"{run['fc_degradation_pct']:.5f} %, Kp·β·T = {natural:.5f} %; t1, n1, t2, t3 = "
+                     f"{d['t1_h']:.4f} h, {d['n1']}, {d['t2_h']:.4f} h, {d['t3_h']:.4f} h"
+                     + (f" — it reduces to Kp·β·T: {'; '.join(why)}; the agreement with the paper's 0.0074 % "
+                        "validates nothing beyond the run's duration" if reduces else ""))
+    return lines
 
 
 def summary(three: VehicleRun, two: VehicleRun, scaled: tuple[VehicleRun, VehicleRun] | None = None) -> dict:
     """The ``summary.json`` content; ``scaled`` adds the runs with the stack scaled to 130 kW."""
-    a3 = three.metrics["battery_aheff_ah"]
-    a2 = two.metrics["battery_aheff_ah"]
-    out = {"three_source": {k: three.metrics[k] for k in _KEYS},
-           "two_source": {k: two.metrics[k] for k in _KEYS},
-           "aheff_reduction_pct": (1.0 - a3 / a2) * 100.0 if a2 > 0 else 0.0,
-           "aheff_normalised": {"three_source": aheff_normalised(a3), "two_source": aheff_normalised(a2)},
+    out = {"three_source": {k: three.metrics.get(k) for k in _KEYS},
+           "two_source": {k: two.metrics.get(k) for k in _KEYS},
+           "aheff_reduction_pct": aheff_reduction(three.metrics, two.metrics),
            "paper": PAPER,
            "details": {"three_source": three.metrics, "two_source": two.metrics}}
     if scaled is not None:
         s3, s2 = scaled
-        b3, b2 = s3.metrics["battery_aheff_ah"], s2.metrics["battery_aheff_ah"]
-        out["scaled_stack"] = {"three_source": {k: s3.metrics[k] for k in _KEYS},
-                               "two_source": {k: s2.metrics[k] for k in _KEYS},
-                               "aheff_reduction_pct": (1.0 - b3 / b2) * 100.0 if b2 > 0 else 0.0,
-                               "aheff_normalised": {"three_source": aheff_normalised(b3),
-                                                    "two_source": aheff_normalised(b2)},
+        out["scaled_stack"] = {"three_source": {k: s3.metrics.get(k) for k in _KEYS},
+                               "two_source": {k: s2.metrics.get(k) for k in _KEYS},
+                               "aheff_reduction_pct": aheff_reduction(s3.metrics, s2.metrics),
                                "fc_cells": s3.metrics["fc_cells"],
                                "details": {"three_source": s3.metrics, "two_source": s2.metrics}}
     return out
 
 
-_ROWS = (("hydrogen_g", "hydrogen", "g", ".5g"), ("fc_degradation_pct", "FC degradation", "%", ".3g"),
-         ("battery_aheff_ah", "battery Aheff", "Ah", ".4g"))
+_ROWS = (("hydrogen_g", "hydrogen", "g", ".5g"), ("fc_degradation_pct", "FC degradation, eq. (19)", "%", ".3g"),
+         ("battery_aheff_ah", "battery Aheff, eq. (18)", "Ah", ".4g"))
 
 
 def table(s: dict) -> str:
@@ -223,12 +238,16 @@ def table(s: dict) -> str:
                         for v in values)
         rows.append(f"{label + ' [' + unit + ']':<30}{cells}{paper:>18}")
 
+    rows.append(f"{'mode':<30}" + "".join(f"{d['mode']:>{w}}" for _, d in cols) + f"{'paper':>18}")
     row("stack peak", "kW", [d["fc_stack_max_kw"] for _, d in cols], "130 (Table 5)", ".4g")
+    row("distance driven", "km", [d["distance_km"] for _, d in cols], "", ".3f")
+    row("distance deficit", "m", [d["distance_deficit_m"] for _, d in cols], "", ".0f")
     for k, label, unit, fmt in _ROWS:
         row(label, unit, [d.get(k) for _, d in cols],
             f"{PAPER['three_source'][k]:g} / {PAPER['two_source'][k]:g}", fmt)
-    row("Aheff / 37 Ah", "-", [d.get("battery_aheff_ah", 0.0) / Q_STRING_AH for _, d in cols], "", ".3f")
-    row("Aheff / 74 Ah", "-", [d.get("battery_aheff_ah", 0.0) / Q_PACK_AH for _, d in cols], "", ".3f")
+    row("hydrogen per km", "g/km", [d["h2_g_per_km"] for _, d in cols], "", ".4g")
+    row("Aheff per km", "Ah/km", [d.get("aheff_ah_per_km") for _, d in cols], "", ".4g")
+    row("pack full cycles (Aheff/74 Ah)", "-", [d.get("aheff_pack_cycles") for _, d in cols], "", ".3f")
     row("lowest BSOC", "-", [d["bsoc_range"][0] for _, d in cols], "0.4 (BSOCmin)", ".3f")
     row("USOC lowest", "-", [d["usoc_range"][0] if "usoc_range" in d else None for _, d in cols], "0.25", ".3f")
     row("USOC highest", "-", [d["usoc_range"][1] if "usoc_range" in d else None for _, d in cols], "0.9", ".3f")
@@ -289,6 +308,66 @@ def run_readings(cycle, spec: TruckSpec | None = None, *, t_end: float | None = 
     return {r: (done[2 * k], done[2 * k + 1]) for k, r in enumerate(READINGS)}
 
 
+def run_modes(cycle, modes: dict[str, dict] | None = None, spec: TruckSpec | None = None, *,
+              t_end: float | None = None, steps: Steps = REPRODUCE_STEPS,
+              workers: int = 2) -> dict[str, tuple[VehicleRun, VehicleRun]]:
+    """Both trucks (Table 1's stack) under each mode, run on a thread pool: the like-for-like comparison.
+
+    ``modes`` maps a label to `TruckSpec` fields over ``spec`` (`COMPARE_MODES` by default:
+    the paper's rules, the default mode, the default mode without the governor).  Returns
+    ``{label: (three_source, two_source)}``.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    base = (spec or TruckSpec()).model_dump()
+    modes = COMPARE_MODES if modes is None else modes
+    jobs = [(label, cfg, TruckSpec(**{**base, **upd})) for label, upd in modes.items()
+            for cfg in (Configuration(), Configuration(ultracap=False))]
+
+    def one(job):
+        label, cfg, sp = job
+        return run_vehicle(cycle, cfg, sp, t_end=t_end, steps=steps,
+                           name=("three_source" if cfg.ultracap else "two_source") + f" [{label}]")
+
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        done = list(pool.map(one, jobs))
+    return {label: (done[2 * k], done[2 * k + 1]) for k, label in enumerate(modes)}
+
+
+def compare_table(runs: dict[str, tuple[VehicleRun, VehicleRun]]) -> str:
+    """Per-km figures of both trucks under each mode, with each run's distance deficit, beside the paper's.
+
+    The paper's per-km figures divide its totals by the cycle's distance (both of its trucks
+    follow the whole cycle).
+    """
+    head = (f"{'mode':<18}{'truck':<7}{'cycle km':>9}{'driven km':>10}{'deficit m':>10}{'H2 g':>8}{'g/km':>8}"
+            f"{'Aheff Ah':>9}{'Ah/km':>8}{'deg. %':>9}{'BSOC min':>9}{'beyond kJ':>10}")
+    lines = [head]
+    km = None
+    for label, pair in runs.items():
+        for run in pair:
+            m = run.metrics
+            km = m["cycle_distance_km"]
+            lines.append(f"{label:<18}{'3-src' if run.config.ultracap else '2-src':<7}{km:>9.3f}"
+                         f"{m['distance_km']:>10.3f}{m['distance_deficit_m']:>10.0f}{m['hydrogen_g']:>8.1f}"
+                         f"{m['h2_g_per_km']:>8.2f}{m['battery_aheff_ah']:>9.2f}{m['aheff_ah_per_km']:>8.3f}"
+                         f"{m['fc_degradation_pct']:>9.5f}{m['bsoc_range'][0]:>9.3f}"
+                         f"{m['e_short_pos_kj'] + m['e_short_neg_kj']:>10.0f}")
+        three, two = (r.metrics for r in pair)
+        lines.append(f"{'':<18}{'':<7}Aheff per km lower with the ultracapacitor by "
+                     f"{(1 - three['aheff_ah_per_km'] / two['aheff_ah_per_km']) * 100:.1f} %, H2 per km "
+                     f"{(three['h2_g_per_km'] / two['h2_g_per_km'] - 1) * 100:+.1f} % (3-src against 2-src)")
+    if km:
+        for key, tag in (("three_source", "3-src"), ("two_source", "2-src")):
+            p = PAPER[key]
+            lines.append(f"{'paper':<18}{tag:<7}{km:>9.3f}{km:>10.3f}{0:>10.0f}{p['hydrogen_g']:>8.1f}"
+                         f"{p['hydrogen_g'] / km:>8.2f}{p['battery_aheff_ah']:>9.4f}"
+                         f"{p['battery_aheff_ah'] / km:>8.4f}{p['fc_degradation_pct']:>9.4f}")
+        lines.append(f"{'':<25}paper: Aheff {PAPER['aheff_reduction_pct']:.0f} % lower with the ultracapacitor "
+                     "(its Aheff values are not reproduced here)")
+    return "\n".join(lines)
+
+
 def reproduce(cycle, out_dir, *, t_end: float | None = None, steps: Steps = REPRODUCE_STEPS,
               spec: TruckSpec | None = None, workers: int = 2) -> dict:
     """Run both trucks under both stack readings, write the plots and ``summary.json``; returns the summary."""
@@ -316,6 +395,7 @@ def write_outputs(three: VehicleRun, two: VehicleRun, out_dir,
     return s
 
 
-__all__ = ["STEPS", "REPRODUCE_STEPS", "PAPER", "READINGS", "Q_STRING_AH", "Q_PACK_AH", "VehicleRun",
-           "run_vehicle", "run_readings", "aheff_normalised", "split_estimate_ah", "reading_specs", "summary", "table",
+__all__ = ["STEPS", "REPRODUCE_STEPS", "PAPER", "READINGS", "COMPARE_MODES", "VehicleRun",
+           "run_vehicle", "run_readings", "run_modes", "compare_table", "aheff_reduction", "degradation_lines",
+           "split_estimate_ah", "reading_specs", "summary", "table",
            "plot", "reproduce", "write_outputs"]
