@@ -1,9 +1,10 @@
 """Filter cut-off sweep of the truck's strategy (0.002–0.2 Hz), both trucks over one C-WTVC.
 
-Usage: python benchmarks/truck_cutoff_sweep.py [--cycle FILE] [--out DIR] [--workers N]
+Usage: python benchmarks/truck_cutoff_sweep.py [--cycle FILE] [--out DIR] [--workers N] [--cutoffs 0.002,0.01,...]
 
 Prints one line per run (hydrogen, stack hydrogen, battery Aheff, final BSOC, Table 2's
-t2, time held back), writes ``cutoff_sweep.png`` (hydrogen against Aheff) and
+t2, time held back), then per cut-off the reduction of the battery's Aheff with the
+ultracapacitor (the paper's 64 %) and the two-source truck's distance deficit, writes ``cutoff_sweep.png`` (hydrogen against Aheff) and
 ``cutoff_sweep.json`` into ``--out`` and ends with one JSON line.  The runs of one truck
 share its compiled loop (the compile cache) and run on a thread pool.
 """
@@ -25,12 +26,21 @@ def main() -> None:
     ap.add_argument("--cycle", default=str(HERE.parents[1] / "shared" / "cycles" / "c_wtvc.csv"))
     ap.add_argument("--out", default="results/truck_sweep")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--cutoffs", default=",".join(map(str, CUTOFFS)), help="cut-offs [Hz], comma-separated")
     args = ap.parse_args()
     cycle = load_cycle_csv(args.cycle)
+    cutoffs = tuple(float(c) for c in args.cutoffs.split(","))
     t0 = time.perf_counter()
-    rows = cutoff_sweep(cycle, CUTOFFS, workers=args.workers)
+    rows = cutoff_sweep(cycle, cutoffs, workers=args.workers)
     wall = time.perf_counter() - t0
     print(table(rows))
+    by = {(r["vehicle"], r["cutoff_hz"]): r for r in rows}
+    print(f"{'cut-off Hz':>11}{'Aheff reduction %':>19}{'2-src deficit m':>17}{'3-src deficit m':>17}")
+    for c in cutoffs:
+        three, two = by[("three_source", c)], by[("two_source", c)]
+        red = (1.0 - three["battery_aheff_ah"] / two["battery_aheff_ah"]) * 100.0
+        print(f"{c:>11g}{red:>19.1f}{two.get('distance_behind_m', 0.0):>17.0f}"
+              f"{three.get('distance_behind_m', 0.0):>17.0f}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plot_sweep(rows, out / "cutoff_sweep.png")

@@ -11,7 +11,10 @@ the claims that follow from the physics:
 
 Usage::
 
-    python benchmarks/truck_cwtvc.py [--cycle FILE] [--dt S] [--out DIR]
+    python benchmarks/truck_cwtvc.py [--cycle FILE] [--dt S] [--out DIR] [--strategy limits|paper]
+
+``--strategy`` is the mode of `models.truck.plant.TruckSpec` (the default ``limits``, every
+addition on; ``paper``, section 4.1's rules alone); the table prints it.
 
 The C-WTVC table is read from ``../shared/cycles/c_wtvc.csv`` beside the repository unless
 ``--cycle`` is given; it is not distributed with the project.  The last line printed is one
@@ -28,7 +31,7 @@ from pathlib import Path
 
 from models.cycles import load_cycle_csv
 from models.study_io import steps_from_args
-from models.truck.plant import Configuration
+from models.truck.plant import Configuration, TruckSpec
 from models.truck.study import STEPS, run_vehicle, table, write_outputs
 
 DEFAULT_CYCLE = Path(__file__).resolve().parents[1].parent / "shared" / "cycles" / "c_wtvc.csv"
@@ -39,6 +42,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cycle", default=str(DEFAULT_CYCLE), help="cycle CSV (C-WTVC by default)")
     ap.add_argument("--dt", type=float, default=STEPS.dt, help="fixed step [s]")
     ap.add_argument("--out", default="results/truck", help="directory for plots and summary.json")
+    ap.add_argument("--strategy", default="limits", choices=("limits", "paper"), help="mode of the strategy")
     args = ap.parse_args(argv)
     if not Path(args.cycle).is_file():
         print(f"cycle file not found: {args.cycle} (give --cycle FILE)", file=sys.stderr)
@@ -48,7 +52,7 @@ def main(argv=None) -> int:
     runs, figures = [], {}
     for name, cfg in (("three_source", Configuration()), ("two_source", Configuration(ultracap=False))):
         t0 = time.perf_counter()
-        run = run_vehicle(cycle, cfg, steps=steps, name=name)
+        run = run_vehicle(cycle, cfg, TruckSpec(strategy=args.strategy), steps=steps, name=name)
         info = run.result.info
         total = time.perf_counter() - t0
         print(f"{name}: {info['steps']} steps of {steps.dt} s, loop {info['wall_s']:.1f} s, "
@@ -68,7 +72,7 @@ def main(argv=None) -> int:
     }
     for what, ok in checks.items():
         print(f"{'ok  ' if ok else 'FAIL'} {what}")
-    print(json.dumps({"model": "truck", "cycle": cycle.name, "dt": steps.dt, "method": steps.method, **figures,
+    print(json.dumps({"model": "truck", "mode": args.strategy, "cycle": cycle.name, "dt": steps.dt, "method": steps.method, **figures,
                       "checks_passed": all(checks.values())}))
     return 0 if all(checks.values()) else 1
 

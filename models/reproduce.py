@@ -5,7 +5,9 @@
   (`models.fchev.cli`); ``--set`` changes a plant parameter (``sc.C_0=100``,
   ``vehicle.mass=1400``) or a strategy setting (``ems.k_v_sc=0``);
 * ``emr reproduce truck --cycle FILE [--set gross_mass=16000 ...]`` — the fuel-cell
-  articulated truck (`models.truck.cli`); ``--set`` changes a field of its `TruckSpec`.
+  articulated truck (`models.truck.cli`); ``--set`` changes a field of its `TruckSpec`,
+  ``--set strategy=paper`` its strategy's mode (section 4.1's rules alone; the default
+  ``limits`` adds the additions of `models.truck.plant.ADDITIONS`, each a ``--set`` switch).
 
 ``--params FILE`` (TOML or JSON) gives the same settings from a file, checked the same way;
 ``--set`` items apply after it.  A study whose run stops early exits with status 1.
@@ -38,7 +40,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
                         help="fchev: a plant parameter (element.parameter=value, vehicle.mass=value) or a "
                              "strategy setting (ems.parameter=value); truck: a field of TruckSpec "
-                             "(gross_mass=16000); repeatable, applied after --params")
+                             "(gross_mass=16000, strategy=paper, governor=false); repeatable, applied after --params")
     parser.add_argument("--params", metavar="FILE", default=None,
                         help="the same settings from a TOML or JSON file, nested ([sc] C_0 = 100) or flat "
                              "(\"sc.C_0\" = 100); checked like --set before anything runs")

@@ -8,7 +8,10 @@ stack scaled to Table 5's 130 kW, over the cycle (Euler at 0.5 ms by default)
 ``fig11_two_sources.png`` and ``summary.json`` into ``--out`` (``results/truck`` by
 default) and prints the figures beside the paper's.  The C-WTVC table is not distributed
 with the project: ``--cycle`` is required.  ``--set``/``--params`` change fields of the
-truck's `TruckSpec` (`models.truck.plant.design`), checked before anything runs.
+truck's `TruckSpec` (`models.truck.plant.design`), checked before anything runs:
+``--set strategy=paper`` runs section 4.1's rules alone, ``--set governor=false`` turns one
+addition of the default mode off (`models.truck.plant.ADDITIONS`); the table and
+``summary.json`` give each run's mode.
 """
 from __future__ import annotations
 
