@@ -125,7 +125,7 @@ def _explain(three: dict, two: dict, scaled: tuple[dict, dict] | None = None) ->
                  f"{three['mean_demand_kw']:.1f} kW, and above the {three['fc_stack_max_kw']:.1f} kW that Table 1's "
                  f"stack can deliver at all; here the stack delivers {three['mean_fc_power_kw']:.1f} kW on average: "
                  f"{three['c1_g']:.0f} g (eq. 15), {three['hydrogen_g']:.0f} g with the storages' equivalent (eq. 16)")
-    lines += degradation_lines(three, two)
+    lines += degradation_lines(three, two, *(scaled or ()))
     for key, run in (("three_source", three), ("two_source", two)):
         ah = PAPER[key]["battery_aheff_ah"]
         lines.append(f"- Aheff ({key.replace('_', '-')}): {ah} Ah over {T:.0f} s means a mean |i_b| of at most "
@@ -169,34 +169,45 @@ def aheff_reduction(three: dict, two: dict) -> float:
 def degradation_lines(*runs: dict) -> list[str]:
     """Eq. (19) term by term for each run, and why it reduces to :math:`K_p \\beta T` when it does.
 
-    For Table 1's stack every term but the natural one is zero by construction under the
-    default mode: the stack never stops once on (``n1``), the floor of ``idle_floor`` keeps it
-    above 5 % of 130 kW (``t1``), its 101.8 kW maximum is below 90 % of 130 kW (``t3``), and
-    the filter keeps its load changes below 10 % of 130 kW per second (``t2``).
+    For Table 1's stack under the default mode every term but the natural one is zero or
+    negligible by construction: the stack never stops once on (``n1``), the floor of
+    ``idle_floor`` keeps it above 5 % of 130 kW (``t1``), its 101.8 kW maximum is below 90 %
+    of 130 kW (``t3``), and the filter keeps its load changes below 10 % of 130 kW per second
+    but where the cascade moves it (``t2``, weighted by Table 2's small :math:`k_3`).  The
+    run "reduces" when the other terms give less than 1 % of the total.
     """
     c = tm.TABLE2
     lines = []
     for run in runs:
         d = run["degradation_terms"]
         natural = c["Kp"] * c["beta"] * d["duration_h"]
+        parts = {"t1": c["Kp"] * c["k1"] * d["t1_h"], "n1": c["Kp"] * c["k2"] * d["n1"],
+                 "t2": c["Kp"] * c["k3"] * d["t2_h"], "t3": c["Kp"] * c["k4"] * d["t3_h"]}
         why = []
         if d["n1"] == 0:
-            why.append("the stack never stops (n1 = 0)")
+            why.append("the stack never stops once on (n1 = 0)")
         if d["t1_h"] == 0.0:
             why.append("it stays above 5 % of 130 kW (t1 = 0" + (", the idle floor)" if run["additions"]["idle_floor"]
                                                                    else ")"))
-        if d["t3_h"] == 0.0:
-            why.append(f"its {run['fc_stack_max_kw']:.1f} kW maximum " + ("is" if run["fc_stack_max_kw"] < 117.0
-                                                                          else "is not reached")
-                       + " below 90 % of 130 kW (t3 = 0)")
+        if d["t3_h"] == 0.0 and run["fc_stack_max_kw"] < 0.9 * 130.0:
+            why.append(f"its {run['fc_stack_max_kw']:.1f} kW maximum is below 90 % of 130 kW (t3 = 0)")
+        elif d["t3_h"] == 0.0:
+            why.append("it never runs above 90 % of 130 kW (t3 = 0)")
         if d["t2_h"] == 0.0:
             why.append("the filter keeps its load changes below 10 % of 130 kW per second (t2 = 0)")
-        reduces = d["n1"] == 0 and d["t1_h"] == 0.0 and d["t2_h"] == 0.0 and d["t3_h"] == 0.0
-        lines.append(f"- degradation ({run['mode']}, {run['fc_stack_max_kw']:.1f} kW stack): eq. (19) = "
+        else:
+            why.append(f"its {d['t2_h'] * 3600:.0f} s of load changes above 10 % of 130 kW per second add only "
+                       f"Kp·k3·t2 = {parts['t2']:.1e} % (k3 = {c['k3']} per h)")
+        extra = sum(parts.values())
+        reduces = extra < 0.01 * (natural + extra)
+        truck = "three-source" if "usoc_range" in run else "two-source"
+        lines.append(f"- degradation ({truck}, {run['mode']}, {run['fc_stack_max_kw']:.1f} kW stack): eq. (19) = "
                      f"{run['fc_degradation_pct']:.5f} %, Kp·β·T = {natural:.5f} %; t1, n1, t2, t3 = "
                      f"{d['t1_h']:.4f} h, {d['n1']}, {d['t2_h']:.4f} h, {d['t3_h']:.4f} h"
                      + (f" — it reduces to Kp·β·T: {'; '.join(why)}; the agreement with the paper's 0.0074 % "
-                        "validates nothing beyond the run's duration" if reduces else ""))
+                        "checks nothing but the run's duration" if reduces else
+                        f" — the other terms add {extra:.5f} %: "
+                        + ", ".join(f"{k} {v:.5f} %" for k, v in parts.items() if v > 0.0)))
     return lines
 
 
@@ -349,7 +360,7 @@ def compare_table(runs: dict[str, tuple[VehicleRun, VehicleRun]]) -> str:
             m = run.metrics
             km = m["cycle_distance_km"]
             lines.append(f"{label:<18}{'3-src' if run.config.ultracap else '2-src':<7}{km:>9.3f}"
-                         f"{m['distance_km']:>10.3f}{m['distance_deficit_m']:>10.0f}{m['hydrogen_g']:>8.1f}"
+                         f"{m['distance_km']:>10.3f}{int(round(m['distance_deficit_m'])):>10d}{m['hydrogen_g']:>8.1f}"
                          f"{m['h2_g_per_km']:>8.2f}{m['battery_aheff_ah']:>9.2f}{m['aheff_ah_per_km']:>8.3f}"
                          f"{m['fc_degradation_pct']:>9.5f}{m['bsoc_range'][0]:>9.3f}"
                          f"{m['e_short_pos_kj'] + m['e_short_neg_kj']:>10.0f}")
@@ -365,6 +376,7 @@ def compare_table(runs: dict[str, tuple[VehicleRun, VehicleRun]]) -> str:
                          f"{p['battery_aheff_ah'] / km:>8.4f}{p['fc_degradation_pct']:>9.4f}")
         lines.append(f"{'':<25}paper: Aheff {PAPER['aheff_reduction_pct']:.0f} % lower with the ultracapacitor "
                      "(its Aheff values are not reproduced here)")
+    lines += degradation_lines(*(r.metrics for pair in runs.values() for r in pair))
     return "\n".join(lines)
 
 
