@@ -70,12 +70,6 @@ def test_the_scaled_stack_reaches_table_5s_peak():
     assert fc_stack(spec).max_power()[1] == pytest.approx(fc_stack(TruckSpec()).max_power()[1])
 
 
-def test_aheff_normalisation():
-    n = study.aheff_normalised(26.36)
-    assert n["per_string_37ah"] == pytest.approx(26.36 / 37.0)
-    assert n["per_pack_74ah"] == pytest.approx(26.36 / 74.0)
-
-
 # --- closed loop where the limits bind: the end of the rural part and the motorway of C-WTVC ------------
 @pytest.fixture(scope="module")
 def motorway():
@@ -128,11 +122,17 @@ def test_both_stack_readings_run_side_by_side(limited_runs, tmp_path):
     assert scaled[1].metrics["distance_behind_m"] < two.metrics["distance_behind_m"]
     s = study.write_outputs(three, two, tmp_path, scaled=scaled)
     assert s["scaled_stack"]["fc_cells"] == 1405
-    assert s["aheff_normalised"]["two_source"]["per_string_37ah"] == pytest.approx(
-        two.metrics["battery_aheff_ah"] / 37.0)
+    # per truck its mode, the distance it drove and its hydrogen per km (issue 23)
+    for key, run in (("three_source", three), ("two_source", two)):
+        got = s[key]
+        assert got["mode"] == "limits"
+        assert got["distance_km"] == pytest.approx(run.metrics["cycle_distance_km"]
+                                                   - run.metrics["distance_deficit_m"] / 1e3)
+        assert got["h2_g_per_km"] == pytest.approx(got["hydrogen_g"] / got["distance_km"])
     text = study.table(s)
-    for label in ("3-src T1", "3-src 130", "Aheff / 37 Ah", "distance behind", "ratio to the paper's figures"):
+    for label in ("3-src T1", "3-src 130", "mode", "distance deficit", "hydrogen per km", "Aheff per km"):
         assert label in text
+    assert "37 Ah" not in text
     assert (tmp_path / "fig10_three_sources_130kW.png").is_file()
 
 

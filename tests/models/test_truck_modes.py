@@ -107,8 +107,8 @@ def test_in_the_paper_mode_the_stack_delivers_the_filtered_demand():
 #: Both trucks over the whole C-WTVC (Table 1's stack, Euler 0.5 ms), as docs/truck_ems.md gives
 #: them (`python benchmarks/truck_compare.py`): H2 per km [g/km], Aheff [Ah], degradation [%].
 DOCUMENTED = {
-    "paper": {"three_source": (None, None, None), "two_source": (None, None, None)},
-    "limits": {"three_source": (None, None, None), "two_source": (None, None, None)},
+    "paper": {"three_source": (120.83, 27.18, 0.00751), "two_source": (121.05, 65.77, 0.00751)},
+    "limits": {"three_source": (116.67, 26.35, 0.00735), "two_source": (114.29, 53.52, 0.00735)},
 }
 
 
@@ -135,8 +135,9 @@ def test_the_full_cycle_figures_are_those_documented(full_cycle, mode):
         want = DOCUMENTED[mode][key]
         assert got == pytest.approx(want, rel=2e-3), (mode, key)
         # the documented table holds the same figures
-        row = next((ln for ln in docs.splitlines() if ln.startswith(f"| {mode} | {key[:5]}")), "")
-        assert row, f"docs/truck_ems.md has no row '| {mode} | {key[:5]}'"
+        tag = "3-src" if run.config.ultracap else "2-src"
+        row = next((ln for ln in docs.splitlines() if ln.startswith(f"| {mode} | {tag} |")), "")
+        assert row, f"docs/truck_ems.md has no row '| {mode} | {tag} |'"
         for text in (f"{want[0]:.2f}", f"{want[1]:.2f}", f"{want[2]:.5f}"):
             assert re.search(rf"\|\s*{re.escape(text)}\s*\|", row), (mode, key, text, row)
         # both trucks did all of the cycle's work where there is no governor
