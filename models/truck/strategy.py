@@ -57,8 +57,9 @@ Additions (each a `TruckSpec` field, all on in the mode ``limits``, all off in `
   Table 2 counts it as idling (``p_fc_min``; 0 without it).
 * ``saturation``: a storage outside its SOC window or power limit passes the rest to the
   other storage, then to the fuel cell's margin (`split_three`, `split_two`); only what
-  none can take is ``p_short``.  Why: under the rules alone the battery took 8.88 MJ
-  beyond its limits over C-WTVC (BSOC down to 0.309).
+  none can take is ``p_short``.  Why: under the rules alone (the paper mode) the
+  storages take about 13 MJ beyond their limits over C-WTVC and the battery falls to BSOC
+  0.33 (docs/truck_ems.md, ``benchmarks/truck_compare.py``).
 * ``soc_envelopes``: a storage's discharge limit falls linearly to zero over the last
   ``soc_band`` (0.02) above its lower SOC limit and is zero over the last quarter of that
   band; its charge limit likewise below the upper limit (`envelope`).  Why: as switches
