@@ -49,13 +49,15 @@ def test_the_paper_rules_stay_reachable():
     c = cyc or wltc_class3b()
     t, p = cycle_demand(c)
     profile = (c.time_s, c.speed_ms)
-    old = make_strategy(Configuration(), TruckSpec(keep_limits=False), t, p, speed=profile)
+    old = make_strategy(Configuration(), TruckSpec(strategy="paper"), t, p, speed=profile)
     plain = {"sources": 3, "has_battery": True, "governed": False, "force_split": False, "braked": False}
     assert type(old) is TruckStrategy and old.parts == plain and old.params.soc_band == 0.0
+    # rules 1-3 and nothing else: no cascade, no floor, no rule of the fuel cell + ultracapacitor form
+    assert not old.params.saturate and old.params.p_fc_min == 0.0 and not old.params.fcuc_rule
     new = make_strategy(Configuration(), TruckSpec(), t, p, speed=profile)
     assert new.parts == {**plain, "governed": True} and new.params.soc_band == 0.02
     assert new.supplies["v_ref"] == "reference:chassis.v"
-    two = make_strategy(Configuration(ultracap=False), TruckSpec(keep_limits=False), t, p)
+    two = make_strategy(Configuration(ultracap=False), TruckSpec(strategy="paper"), t, p)
     assert type(two) is TruckStrategy and two.parts == {**plain, "sources": 2}
 
 
@@ -66,12 +68,6 @@ def test_the_scaled_stack_reaches_table_5s_peak():
     assert fc_stack(TruckSpec()).max_power()[0] == pytest.approx(101.8e3, rel=1e-3)
     # identical cells: the current of the maximum does not move
     assert fc_stack(spec).max_power()[1] == pytest.approx(fc_stack(TruckSpec()).max_power()[1])
-
-
-def test_aheff_normalisation():
-    n = study.aheff_normalised(26.36)
-    assert n["per_string_37ah"] == pytest.approx(26.36 / 37.0)
-    assert n["per_pack_74ah"] == pytest.approx(26.36 / 74.0)
 
 
 # --- closed loop where the limits bind: the end of the rural part and the motorway of C-WTVC ------------
@@ -126,11 +122,17 @@ def test_both_stack_readings_run_side_by_side(limited_runs, tmp_path):
     assert scaled[1].metrics["distance_behind_m"] < two.metrics["distance_behind_m"]
     s = study.write_outputs(three, two, tmp_path, scaled=scaled)
     assert s["scaled_stack"]["fc_cells"] == 1405
-    assert s["aheff_normalised"]["two_source"]["per_string_37ah"] == pytest.approx(
-        two.metrics["battery_aheff_ah"] / 37.0)
+    # per truck its mode, the distance it drove and its hydrogen per km (issue 23)
+    for key, run in (("three_source", three), ("two_source", two)):
+        got = s[key]
+        assert got["mode"] == "limits"
+        assert got["distance_km"] == pytest.approx(run.metrics["cycle_distance_km"]
+                                                   - run.metrics["distance_deficit_m"] / 1e3)
+        assert got["h2_g_per_km"] == pytest.approx(got["hydrogen_g"] / got["distance_km"])
     text = study.table(s)
-    for label in ("3-src T1", "3-src 130", "Aheff / 37 Ah", "distance behind", "ratio to the paper's figures"):
+    for label in ("3-src T1", "3-src 130", "mode", "distance deficit", "hydrogen per km", "Aheff per km"):
         assert label in text
+    assert "37 Ah" not in text
     assert (tmp_path / "fig10_three_sources_130kW.png").is_file()
 
 
