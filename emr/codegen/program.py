@@ -480,6 +480,33 @@ def build_program(graph, vg, layout: Layout, order: list[str], method: str,
     return Program(functions, layout, b.relations, params, dict(RK_TABLES), method)
 
 
+def part_program(graph, vg, layout: Layout, order: list[str], read: list[str], elements: list[str]) -> Program:
+    """The evaluation and the sampled updates of a part of a graph, the rest read as given.
+
+    ``elements`` names the part's elements: ``params[k]`` is the parameter tuple of the
+    k-th of them.
+    ``layout`` holds the part's own states, its sampled blocks and, among its values,
+    ``read``: variables computed outside the part (by the rest of the graph, or given as
+    references), which ``_eval`` loads from ``v`` instead of computing them; ``order``
+    holds the part's own algebraic variables in causal order.  The functions are those
+    of `build_program`, ``_eval`` (with those loads first) and ``_update``, with the same
+    statements for what the part computes, so that a program of the part computes the
+    numbers the whole graph's loop computes for it (the derived control without its
+    plant: `inversion.embedded`).  The stepping around them is the caller's.
+    """
+    b = _Builder(graph, vg, layout, order)
+    b.elements = [graph.elements[n] for n in elements]
+    b.pindex = {el.name: k for k, el in enumerate(b.elements)}
+    b.build()
+    loads = [assign(f"v_{layout.value_index(q)}", item("v", layout.value_index(q)), b.note(q, "read "))
+             for q in read]
+    n_unpack = len(b.used)
+    b.eval_body = b.eval_body[:n_unpack] + loads + b.eval_body[n_unpack:]
+    functions = [eval_function(b), update_function(b, b.update(lambda bb: item("due", bb)))]
+    params = tuple(el.params.as_tuple() for el in b.elements)
+    return Program(functions, layout, b.relations, params, {}, "part")
+
+
 __all__ = ["JACOBIAN_EVERY", "JAC_REL_STEP", "Program", "RK_TABLES", "SAMPLED_AT_END", "build_program",
-           "eval_function", "jacobian_function", "linear_implicit_increment", "loop_function", "pairwise_sum",
+           "eval_function", "jacobian_function", "linear_implicit_increment", "loop_function", "pairwise_sum", "part_program",
            "relation_name", "update_function"]

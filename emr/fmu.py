@@ -1,0 +1,483 @@
+"""A graph as an FMI 2.0 co-simulation FMU: ``modelDescription.xml``, the C wrapper, the archive.
+
+`export_fmu` writes ``NAME.fmu``, a zip archive holding
+
+* ``modelDescription.xml`` (`model_description`): the graph's inputs as inputs
+  (causality ``input``), its states, the energy integrals of its audit and its values as
+  outputs, its parameters as parameters, each with its unit (``UnitDefinitions``) and its
+  description from the graph; the loop's fixed step is the ``DefaultExperiment``
+  ``stepSize``;
+* ``sources/``: the translation unit of the C emitter (`emr.codegen.c`), the wrapper of
+  this module (``fmu.c``: the FMI functions over the generated ``_loop`` and ``_eval``),
+  the FMI headers and ``buildDescription.xml``, so that another platform builds it
+  (``cc -shared -fPIC -O2 -ffp-contract=off sources/fmu.c -lm``);
+* ``binaries/<platform>/NAME.so`` (``.dylib``, ``.dll``) built here with the system
+  compiler.
+
+Co-simulation semantics.  ``fmi2DoStep`` runs the generated loop from the current step
+``k`` to ``k + n``, where ``n = h / dt`` must be a whole number of the internal step
+``dt`` (within 1e-9 of a step); any other communication step is refused with
+``fmi2Error`` and a logged message, and so is a communication point that is not the
+FMU's current time.  Over a communication step the inputs hold the values last set
+(zero-order hold: the loop reads each input as a one-sample table).  After a step the
+outputs are those of the evaluation at the step's end; after an input is set they are
+evaluated again with it (``_eval``), so an output that depends directly on an input
+follows it.  Every scalar parameter is ``tunable``: the loop reads the parameter tuples
+at every evaluation and computes the relations of the parameters alone again at every
+call, so a parameter set between two steps acts from the next step on.  A parameter
+that sets an initial state (``initial_current``...) is ``fixed``: it is read when the
+instance leaves its initialization mode.  Integer and boolean parameters choose the
+structure of the graph (a form, a number of cells) and are listed as
+``calculatedParameter``, readable, not settable; tables are not listed.
+
+>>> from emr.examples import ev_demo
+>>> xml = model_description(ev_demo(), dt=1e-4, method="euler")
+>>> '<DefaultExperiment startTime="0" stepSize="0.0001"' in xml, 'name="chop.m"' in xml
+(True, True)
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from .errors import EMRError
+from .variables import DISCRETE
+
+#: Where the FMI 2.0 headers (2-clause BSD, Modelica Association) are kept in the package.
+FMI_HEADERS = Path(__file__).with_name("fmi")
+#: Flags of the binary built here; no fast-math and no contraction into fused
+#: multiply-adds, so that the FMU computes the numbers of the numba loop.
+CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-std=c99")
+
+
+class ExportError(EMRError):
+    """A graph cannot be exported (no compiler, a step that is not fixed, a bad name)."""
+
+
+@dataclass
+class FmuVariable:
+    """One scalar of the FMU: what it is in the graph and where the wrapper finds it."""
+
+    name: str
+    vr: int
+    causality: str          # input, output, parameter, calculatedParameter
+    variability: str        # continuous, discrete, tunable, fixed
+    unit: str
+    description: str
+    where: tuple            # ("x", i), ("v", j), ("p", element index, field index)
+    start: float | None = None
+    initial: str | None = None
+    sets_state: int | None = None  # index of the state a fixed parameter starts
+
+
+@dataclass
+class FmuInterface:
+    """The scalars of an FMU of a graph, in value-reference order."""
+
+    variables: list[FmuVariable] = field(default_factory=list)
+
+    def by_causality(self, *kinds) -> list[FmuVariable]:
+        return [v for v in self.variables if v.causality in kinds]
+
+
+def identifier(name: str) -> str:
+    """The C identifier (FMI ``modelIdentifier``) of a graph name: ``ev-demo`` → ``ev_demo``."""
+    ident = re.sub(r"\W", "_", name, flags=re.ASCII)
+    if not ident or ident[0].isdigit():
+        ident = "m_" + ident
+    return ident
+
+
+def _unit(u: str | None) -> str:
+    # a dimensionless quantity has no unit in FMI (an empty unit attribute is invalid)
+    u = (u or "").strip().split(" = ")[0]  # "N·m/A = V·s/rad": the first spelling
+    return "" if u in ("-", "1", "") else u
+
+
+_UNIT = re.compile(r"\[([^\]]+)\]\s*$")
+
+
+def interface(graph, layout, vg, params: tuple) -> FmuInterface:
+    """The FMU's scalars: inputs, outputs (states, audit integrals, values), parameters.
+
+    Value references: the states from 0, the audit integrals and the values after them
+    in the order of ``layout`` (the inputs are values), then the parameters, element by
+    element in graph order, each field in the order of its `Params` class.
+    """
+    out = FmuInterface()
+    vr = 0
+
+    def add(**kw):
+        nonlocal vr
+        out.variables.append(FmuVariable(vr=vr, **kw))
+        vr += 1
+
+    for i, q in enumerate(layout.states):
+        info = vg.vars[q]
+        add(name=q, causality="output", variability="continuous", unit=_unit(info.unit),
+            description=info.description or "state", where=("x", i))
+    from .export import audit_description, audit_names
+    for m, name in enumerate(_audit_labels(graph, layout, audit_names)):
+        add(name=name, causality="output", variability="continuous", unit="J",
+            description=audit_description(None, name), where=("x", layout.nx + m))
+    inputs = set(layout.inputs)
+    for j, q in enumerate(layout.values):
+        info = vg.vars[q]
+        if q in inputs:
+            el = graph.elements[info.element]
+            default = el.input_defaults().get(info.local)
+            start = float(default) if isinstance(default, (int, float)) else 0.0
+            add(name=q, causality="input", variability="continuous", unit=_unit(info.unit),
+                description=info.description or "input", where=("v", j), start=start)
+        else:
+            add(name=q, causality="output", variability="discrete" if info.role == DISCRETE else "continuous",
+                unit=_unit(info.unit), description=info.description or info.role, where=("v", j))
+    for e, el in enumerate(graph.elements.values()):
+        tup = params[e]
+        fields = list(type(el.params).model_fields.items())
+        starts = _state_setters(el, layout)
+        for f, (fname, spec) in enumerate(fields):
+            value = getattr(el.params, fname)
+            desc = " ".join((spec.description or fname).split())
+            m = _UNIT.search(desc)
+            unit = _unit(m.group(1)) if m else ""
+            name = f"{el.name}.{fname}"
+            if isinstance(value, bool) or isinstance(value, int):
+                add(name=name, causality="calculatedParameter", variability="fixed", unit="",
+                    description=desc, where=("p", e, f), initial="calculated")
+            elif isinstance(value, float):
+                if not math.isfinite(value):
+                    continue  # FMI has no text for an infinite start value
+                sets = starts.get(fname)
+                add(name=name, causality="parameter", variability="fixed" if sets is not None else "tunable",
+                    unit=unit, description=desc, where=("p", e, f), start=float(tup[f]), initial="exact",
+                    sets_state=sets)
+    return out
+
+
+def _audit_labels(graph, layout, audit_names) -> list[str]:
+    # audit_names reads a Result's layout and graph: both are what it needs of one
+
+    class _View:
+        pass
+
+    view = _View()
+    view.layout, view.graph = layout, graph
+    return audit_names(view)
+
+
+def _state_setters(el, layout) -> dict[str, int]:
+    # a float parameter the element's initial state is equal to, changed alone: the
+    # wrapper copies it into that state at initialization (initial_current -> L.i)
+    out = {}
+    base = el.initial_state()
+    for fname in type(el.params).model_fields:
+        value = getattr(el.params, fname)
+        if isinstance(value, bool) or not isinstance(value, float) or not math.isfinite(value):
+            continue
+        for local, x0 in base.items():
+            q = f"{el.name}.{local}"
+            if not layout.is_state(q) or float(x0) != value:
+                continue
+            trial = value + 1.0 if value != -1.0 else 2.0
+            try:
+                moved = el.with_params(**{fname: trial}).initial_state()
+            except Exception:  # noqa: BLE001 - a value the element refuses says nothing of the mapping
+                continue
+            if float(moved.get(local, math.nan)) == trial:
+                out[fname] = layout.state_index(q)
+    return out
+
+
+def model_description(graph, dt: float | None = None, method: str = "euler", *, guid: str | None = None,
+                      t_end: float | None = None) -> str:
+    """The ``modelDescription.xml`` of the FMU of ``graph`` at step ``dt`` (FMI 2.0, co-simulation)."""
+    from .codegen import generate_program
+
+    graph.check()
+    vg = graph.variables()
+    program = generate_program(graph, vg, method)
+    dt = float(dt if dt is not None else graph.meta.get("dt", 1e-4))
+    return description_xml(graph, program, vg, dt, guid or "{00000000-0000-0000-0000-000000000000}", t_end)
+
+
+def description_xml(graph, program, vg, dt: float, guid: str, t_end: float | None = None) -> str:
+    """The XML text of `model_description` for a generated ``program``."""
+    from . import __version__
+
+    iface = interface(graph, program.layout, vg, program.params)
+    ident = identifier(graph.name)
+    units = sorted({v.unit for v in iface.variables if v.unit})
+    desc = (graph.meta.get("description") or f"EMR graph '{graph.name}'")
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(graph.name)} guid="{guid}" '
+             f'description={quoteattr(str(desc))} generationTool="emr {__version__}" '
+             'variableNamingConvention="flat" numberOfEventIndicators="0">',
+             f'  <CoSimulation modelIdentifier="{ident}" canHandleVariableCommunicationStepSize="true" '
+             'canNotUseMemoryManagementFunctions="true"/>']
+    if units:
+        lines.append("  <UnitDefinitions>")
+        lines += [f"    <Unit name={quoteattr(u)}/>" for u in units]
+        lines.append("  </UnitDefinitions>")
+    stop = t_end if t_end is not None else graph.meta.get("t_end")
+    exp = f'  <DefaultExperiment startTime="0" stepSize="{dt!r}"'
+    lines.append(exp + (f' stopTime="{float(stop)!r}"/>' if stop is not None else "/>"))
+    lines.append("  <ModelVariables>")
+    for v in iface.variables:
+        attrs = (f'name={quoteattr(v.name)} valueReference="{v.vr}" description={quoteattr(v.description)} '
+                 f'causality="{v.causality}" variability="{v.variability}"')
+        if v.initial:
+            attrs += f' initial="{v.initial}"'
+        real = "<Real"
+        if v.unit:
+            real += f" unit={quoteattr(v.unit)}"
+        if v.start is not None:
+            real += f' start="{v.start!r}"'
+        lines.append(f"    <ScalarVariable {attrs}>{real}/></ScalarVariable>")
+    lines.append("  </ModelVariables>")
+    lines.append("  <ModelStructure>")
+    outputs = [k + 1 for k, v in enumerate(iface.variables) if v.causality == "output"]
+    if outputs:
+        lines.append("    <Outputs>")
+        lines += [f'      <Unknown index="{k}"/>' for k in outputs]
+        lines.append("    </Outputs>")
+        lines.append("    <InitialUnknowns>")
+        lines += [f'      <Unknown index="{k + 1}"/>' for k, v in enumerate(iface.variables)
+                  if v.causality in ("output", "calculatedParameter")]
+        lines.append("    </InitialUnknowns>")
+    lines.append("  </ModelStructure>")
+    lines.append("</fmiModelDescription>")
+    return "\n".join(lines) + "\n"
+
+
+def _c_double(x: float) -> str:
+    # the shortest text that reads back as the same double
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "-INFINITY"
+    return repr(float(x))
+
+
+def _c_array(ctype: str, name: str, values, fmt=str) -> str:
+    values = list(values)
+    body = ", ".join(fmt(v) for v in values) if values else "0"
+    return f"static const {ctype} {name}[{max(len(values), 1)}] = {{{body}}};"
+
+
+def _c_string(s: str) -> str:
+    return '"' + s.encode("unicode_escape").decode("ascii").replace('"', '\\"') + '"'
+
+
+def model_header(sim, iface: FmuInterface, guid: str, glue: str) -> str:
+    """``model.h`` of the wrapper: sizes, start values, value references, the calls into the loop."""
+    lay = sim.layout
+    x0, v0 = sim.initial_state()
+    params = iface.by_causality("parameter", "calculatedParameter")
+    inputs = iface.by_causality("input")
+    lines = ["/* The model header of the FMU wrapper fmu2_cs.c, written by emr (emr/fmu.py). */",
+             "#ifndef EMR_MODEL_H", "#define EMR_MODEL_H", "#include <stdint.h>", "",
+             f"#define EMR_GUID {_c_string(guid)}",
+             f"#define EMR_DT {_c_double(sim.dt)}",
+             f"#define EMR_NX {lay.nx}", f"#define EMR_NT {lay.n_total}", f"#define EMR_NV {len(lay.values)}",
+             f"#define EMR_NI {len(lay.inputs)}", f"#define EMR_NB {len(lay.discrete_blocks)}",
+             f"#define EMR_NW {max(lay.n_total, 1)}", f"#define EMR_NCOL {1 + lay.n_total + len(lay.values)}",
+             f"#define EMR_NP {len(params)}", "",
+             _c_array("double", "EMR_X0", x0, _c_double),
+             _c_array("double", "EMR_V0", v0, _c_double),
+             _c_array("int64_t", "EMR_INPUT_V", [v.where[1] for v in inputs]),
+             _c_array("double", "EMR_INPUT_START", [v.start for v in inputs], _c_double),
+             _c_array("int64_t", "EMR_SAMPLE_STEPS", list(sim._sample_steps()) if lay.discrete_blocks else []),
+             _c_array("unsigned int", "EMR_PARAM_VR", [v.vr for v in params]),
+             _c_array("double", "EMR_PARAM_START", [float(sim.params[v.where[1]][v.where[2]]) for v in params],
+                      _c_double),
+             _c_array("int", "EMR_PARAM_SETTABLE", [int(v.causality == "parameter") for v in params]),
+             _c_array("int", "EMR_PARAM_STATE", [-1 if v.sets_state is None else v.sets_state for v in params]),
+             "static const char *const EMR_STATE_NAMES[" + str(max(lay.nx, 1)) + "] = {"
+             + (", ".join(_c_string(q) for q in lay.states) or '""') + "};",
+             "", glue, "", "#endif", ""]
+    return "\n".join(lines)
+
+
+def platform_folder() -> tuple[str, str]:
+    """The FMI 2.0 folder of this platform's binary and the extension of a shared library."""
+    bits = "64" if sys.maxsize > 2 ** 32 else "32"
+    system = platform.system()
+    if system == "Windows":
+        return "win" + bits, ".dll"
+    if system == "Darwin":
+        return "darwin" + bits, ".dylib"
+    return "linux" + bits, ".so"
+
+
+def compiler(cc: str | None = None) -> str:
+    """The C compiler the FMU is built with: ``cc`` (or ``$CC``), found on the ``PATH``.
+
+    Raises
+    ------
+    ExportError
+        No compiler found; the message says what to install.
+    """
+    import os
+
+    name = cc or os.environ.get("CC") or "cc"
+    found = shutil.which(name)
+    if found is None:
+        raise ExportError(f"no C compiler '{name}' on the PATH: install one (Debian/Ubuntu: apt-get install gcc; "
+                          "macOS: xcode-select --install) or name it with CC=...")
+    return found
+
+
+def build_shared(sources: Path, source: str, out: Path, cc: str | None = None,
+                 flags: tuple[str, ...] = CFLAGS) -> Path:
+    """Compile ``sources/source`` into the shared library ``out`` (``-lm``)."""
+    cmd = [compiler(cc), *flags, "-I", str(sources), str(sources / source), "-o", str(out), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise ExportError(f"the C compiler failed on {source} ({' '.join(cmd[:1] + list(flags))}):\n"
+                          f"{proc.stderr.strip()[:4000]}")
+    return out
+
+
+def build_description(ident: str) -> str:
+    """``sources/buildDescription.xml`` (FMI 2.0.4): one source file, the math library."""
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<fmiBuildDescription fmiVersion="2.0">\n'
+            f'  <BuildConfiguration modelIdentifier="{ident}">\n'
+            '    <SourceFileSet language="C99">\n'
+            '      <SourceFile name="fmu.c"/>\n'
+            '    </SourceFileSet>\n'
+            '    <Library name="m"/>\n'
+            '  </BuildConfiguration>\n'
+            '</fmiBuildDescription>\n')
+
+
+def glue(unit, iface: FmuInterface) -> str:
+    """The part of ``model.h`` that calls the C emitter's unit ``unit`` (`emr.codegen.c.CUnit`).
+
+    The loop is called with ``last_call = 0`` (a communication step is never known to be
+    the last: the sampled blocks due at its end update, as between two chunks of a run
+    of emr) and a log of two rows, reset at every call: the outputs are read from ``x``
+    and ``v``, which the loop leaves at the step's end.
+    """
+    pre = unit.prefix
+    offsets = {(f.element, f.name): f.offset for f in unit.params}
+    # every element has a struct (one without parameters a field of its own), in graph order
+    order = list(dict.fromkeys(f.element for f in unit.params))
+    offs = []
+    for v in iface.by_causality("parameter", "calculatedParameter"):
+        element = order[v.where[1]]
+        offs.append(offsets[(element, v.name[len(element) + 1:])])
+    return "\n".join([
+        f'#include "{pre}.c"',
+        "#define EMR_DUE_T unsigned char",
+        f"typedef struct {{ double p[{unit.n_params}]; }} emr_params_t;",
+        "#define EMR_PARAMS_T emr_params_t",
+        _c_array("int64_t", "EMR_PARAM_OFFSET", offs),
+        "#define EMR_SET_PARAM(params, i, value) ((params)->p[EMR_PARAM_OFFSET[i]] = (value))",
+        "/* one row is logged at step 0 only: phase = k_start % log_every is 0 there alone */",
+        "#define EMR_LOG_EVERY INT64_C(4611686018427387904)",
+        f"#define EMR_EVAL(c, t) {pre}_eval((t), (c)->x, (c)->v, (c)->dx, (c)->params.p, (c)->input_times, "
+        "(c)->input_values, (c)->input_offsets, (c)->input_counts, (c)->input_cursors)",
+        "#define EMR_LOOP(c, k0, k1, status, k_out) do { int64_t row_ = 0; "
+        f"(status) = (int){pre}_loop((k0), (k1), 0, EMR_DT, (c)->t0, (c)->x, (c)->v, (c)->dx, (c)->work, "
+        "(c)->params.p, (c)->input_times, (c)->input_values, (c)->input_offsets, (c)->input_counts, "
+        "(c)->input_cursors, (c)->sample_steps, (c)->due, (c)->log, EMR_LOG_EVERY, 0, &(k_out), &row_); "
+        "(void)row_; } while (0)",
+    ])
+
+
+def export_fmu(graph, path, dt: float | None = None, method: str | None = None, *, inputs: dict | None = None,
+               binary: bool = True, cc: str | None = None) -> Path:
+    """Write the FMI 2.0 co-simulation FMU of ``graph`` to ``path`` (``NAME.fmu``).
+
+    Parameters
+    ----------
+    graph : Graph
+        A checked graph (a plant, or a closed loop with its control).
+    path : str or Path
+        The archive to write.
+    dt : float, optional
+        The internal fixed step [s] (``graph.meta["dt"]``, else 1e-4).
+    method : str, optional
+        ``"euler"``, ``"rk4"`` or ``"linear-implicit-euler"`` (``graph.meta["method"]``,
+        else Euler).
+    inputs : dict, optional
+        Start values of the inputs (constants); an input not given starts at its
+        element's default, else 0.
+    binary : bool
+        Build this platform's binary (``binaries/<platform>/``) besides the sources.
+    cc : str, optional
+        The C compiler (default ``$CC``, else ``cc``).
+
+    Raises
+    ------
+    ExportError
+        An adaptive method, no compiler, a compiler error.
+    emr.codegen.ctranslate.CTranslationError
+        A relation outside the C subset (named with its element, file and line).
+    """
+    from .codegen import c as cemit
+    from .simulation import FIXED
+
+    dt = float(dt if dt is not None else graph.meta.get("dt", 1e-4))
+    method = method or graph.meta.get("method", "euler")
+    if method not in FIXED:
+        raise ExportError(f"graph '{graph.name}': an FMU steps with a fixed-step method ({', '.join(FIXED)}), "
+                          f"not {method!r}")
+    # the plain-Python engine: the layout, parameters and start values, without compiling
+    sim = graph.compile(dt=dt, method=method, engine="python")
+    program = _program(sim)
+    ident = identifier(graph.name)
+    unit = cemit.emit(program, prefix=f"{ident}_model", graph=sim.graph)
+    iface = interface(sim.graph, sim.layout, sim.vg, sim.params)
+    for v in iface.by_causality("input"):
+        if inputs and v.name in inputs and isinstance(inputs[v.name], (int, float)):
+            v.start = float(inputs[v.name])
+    guid = "{" + _uuid(unit.source) + "}"
+    xml = description_xml(sim.graph, program, sim.vg, dt, guid)
+    header = model_header(sim, iface, guid, glue(unit, iface))
+    path = Path(path)
+    with tempfile.TemporaryDirectory(prefix="emr-fmu-") as tmp:
+        root = Path(tmp)
+        src = root / "sources"
+        src.mkdir()
+        (src / f"{unit.prefix}.c").write_text(unit.source, encoding="utf-8")
+        (src / "model.h").write_text(header, encoding="utf-8")
+        shutil.copy(FMI_HEADERS / "fmu2_cs.c", src / "fmu.c")
+        for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+            shutil.copy(FMI_HEADERS / h, src / h)
+        (src / "buildDescription.xml").write_text(build_description(ident), encoding="utf-8")
+        (root / "modelDescription.xml").write_text(xml, encoding="utf-8")
+        if binary:
+            folder, ext = platform_folder()
+            out = root / "binaries" / folder
+            out.mkdir(parents=True)
+            build_shared(src, "fmu.c", out / (ident + ext), cc)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+            for f in sorted(root.rglob("*")):
+                if f.is_file():
+                    zf.write(f, f.relative_to(root).as_posix())
+    return path
+
+
+def _program(sim):
+    from .codegen import generate_program
+
+    return generate_program(sim.graph, sim.vg, sim.method, True, sim.jacobian_every)
+
+
+def _uuid(text: str) -> str:
+    h = hashlib.sha256(text.encode()).hexdigest()
+    return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"

@@ -1,0 +1,81 @@
+"""``emr export fmu MODEL [--control] -o FILE.fmu`` and ``emr export c MODEL --control -o DIR``.
+
+``fmu`` writes an FMI 2.0 co-simulation FMU of the model (`emr.fmu`), of its closed loop
+with ``--control`` (the control derived by `inversion.derive_control` from the model's
+``meta``); ``c`` writes the derived control alone, without the plant, as
+``NAME_control.h`` and ``NAME_control.c`` (`inversion.embedded`)::
+
+    emr export fmu ev-demo -o ev.fmu
+    emr export fmu fchev --control -o fchev.fmu
+    emr export c fchev --control -o build/fchev_control
+"""
+from __future__ import annotations
+
+import argparse
+
+from emr.errors import EMRError
+
+HELP = "export a model as an FMI 2.0 co-simulation FMU, or its derived control as C for a target"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Declare the arguments of ``emr export``."""
+    from emr.cli import MODEL_HELP
+
+    parser.description = HELP
+    sub = parser.add_subparsers(dest="format", required=True, metavar="FORMAT")
+    p = sub.add_parser("fmu", help="an FMI 2.0 co-simulation FMU (binary for this platform, C sources inside)",
+                       description="Write an FMI 2.0 co-simulation FMU of the model (or of its closed loop).")
+    p.add_argument("model", help=MODEL_HELP)
+    p.add_argument("--control", action="store_true",
+                   help="export the closed loop: the plant with the control derived from the model's meta")
+    p.add_argument("--dt", type=float, default=None, help="the internal fixed step [s] (model's meta, else 1e-4)")
+    p.add_argument("--method", default=None, help="euler, rk4 or linear-implicit-euler (model's meta, else euler)")
+    p.add_argument("--no-binary", action="store_true", help="sources only: do not build this platform's binary")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.fmu", help="the FMU to write")
+    p = sub.add_parser("c", help="the derived control alone as NAME_control.h / NAME_control.c",
+                       description="Write the derived control (control blocks and strategy, no plant) as C99.")
+    p.add_argument("model", help=MODEL_HELP)
+    p.add_argument("--control", action="store_true", required=True,
+                   help="the derived control (the only thing 'export c' writes today)")
+    p.add_argument("--dt", type=float, default=None, help="the control's sample time [s] (model's meta, else 1e-4)")
+    p.add_argument("--name", default=None, help="prefix of the C names and files (default: the model's name)")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="directory to write the two files into")
+
+
+def _meta_step(graph, dt, method):
+    dt = float(dt if dt is not None else graph.meta.get("dt", 1e-4))
+    method = method if method is not None else graph.meta.get("method", "euler")
+    return dt, method
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the model, derive its control if asked, write the export; 0 on success."""
+    from emr.cli import load_model
+
+    from .derive import derive_control
+
+    graph = load_model(args.model)
+    if args.format == "fmu":
+        from emr.fmu import export_fmu
+
+        dt, method = _meta_step(graph, args.dt, args.method)
+        inputs = None
+        if args.control:
+            control = derive_control(graph)
+            graph, inputs = control.graph, control.inputs
+        path = export_fmu(graph, args.output, dt=dt, method=method, inputs=inputs, binary=not args.no_binary)
+        print(f"wrote {path}")
+        return 0
+    if args.format == "c":
+        from .embedded import export_control
+
+        dt, _ = _meta_step(graph, args.dt, None)
+        control = derive_control(graph)
+        paths = export_control(control, args.output, dt=dt, name=args.name)
+        print("wrote " + ", ".join(str(p) for p in paths))
+        return 0
+    raise EMRError(f"emr export: unknown format {args.format!r}")  # pragma: no cover - argparse refuses it
+
+
+__all__ = ["HELP", "configure", "run"]
