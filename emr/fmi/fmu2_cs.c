@@ -46,13 +46,21 @@ typedef struct {
 } Instance;
 
 static void say(Instance *c, fmi2Status status, const char *category, const char *fmt, ...) {
-    char msg[512];
+    char msg[512], text[1024];
+    size_t i, j = 0;
     va_list ap;
     if (!c->cb.logger || (status == fmi2OK && !c->logging)) return;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    c->cb.logger(c->cb.componentEnvironment, c->name, status, category, "%s", msg);
+    /* the message is the format itself (an importer may read it without its arguments):
+       a percent sign is doubled */
+    for (i = 0; msg[i] && j + 2 < sizeof text; ++i) {
+        if (msg[i] == '%') text[j++] = '%';
+        text[j++] = msg[i];
+    }
+    text[j] = '\0';
+    c->cb.logger(c->cb.componentEnvironment, c->name, status, category, text);
 }
 
 /* where a value reference lives: 0 x, 1 v, 2 a parameter; -1 unknown */

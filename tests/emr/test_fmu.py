@@ -1,0 +1,165 @@
+"""The FMI 2.0 co-simulation FMU of a graph (`emr.fmu`), run by FMPy, a client nobody here wrote.
+
+Each FMU is checked by `fmpy.validation.validate_fmu`, run by `fmpy.simulate_fmu` (or by
+FMPy's `FMU2Slave` where the test sets inputs between steps itself) and compared with the
+run of the same graph by emr at the same step.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+pytest.importorskip("emr.codegen.c", reason="the C emitter (branch h-cemit) is not merged yet")
+from fmpy import simulate_fmu  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from emr.examples import ev_demo  # noqa: E402
+from emr.fmu import ExportError, export_fmu, identifier  # noqa: E402
+
+DT = 1e-3
+
+
+@pytest.fixture(scope="module")
+def ev_fmu(tmp_path_factory):
+    path = tmp_path_factory.mktemp("fmu") / "ev.fmu"
+    return export_fmu(ev_demo(), path, dt=DT, method="rk4")
+
+
+def _emr(graph, t_end, inputs, method="rk4", changes=None, every=10):
+    # the plain-Python loop computes the numba loop's numbers bit for bit (docs/codegen.md), without its compile
+    sim = graph.compile(dt=DT, method=method, engine="python")
+    if changes:
+        sim = sim.with_params(changes)
+    return sim.run(t_end, inputs, log_every=every)
+
+
+def _max_rel(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
+
+
+def test_the_fmu_is_valid_for_fmpy(ev_fmu):
+    assert validate_fmu(str(ev_fmu)) == []
+    md = fmpy.read_model_description(str(ev_fmu))
+    assert md.coSimulation.modelIdentifier == identifier("ev-demo") == "ev_demo"
+    assert md.defaultExperiment.stepSize == str(DT) or float(md.defaultExperiment.stepSize) == DT
+    var = {v.name: v for v in md.modelVariables}
+    assert var["chop.m"].causality == "input"
+    assert var["chassis.v"].causality == "output" and var["chassis.v"].unit == "m/s"
+    assert var["chassis.v"].description == "vehicle speed"
+    assert var["chassis.mass"].causality == "parameter" and var["chassis.mass"].variability == "tunable"
+    assert float(var["chassis.mass"].start) == 1500.0 and var["chassis.mass"].unit == "kg"
+    # a parameter that starts a state is read at initialization only
+    assert var["L.initial_current"].variability == "fixed"
+    # a boolean chooses the structure: readable, not settable
+    assert var["chop.bidirectional"].causality == "calculatedParameter"
+    assert {u.name for u in md.unitDefinitions} >= {"m/s", "A", "kg", "J"}
+
+
+def test_simulate_fmu_matches_emr_at_the_same_step(ev_fmu):
+    fr = simulate_fmu(str(ev_fmu), stop_time=3.0, output_interval=10 * DT, start_values={"chop.m": 0.6})
+    res = _emr(ev_demo(), 3.0, {"chop.m": 0.6})
+    assert np.allclose(fr["time"], res.t, rtol=0, atol=1e-12)
+    for name in ("chassis.v", "L.i", "mot.T", "bat.u", "E[bat.out → L.in]", "E_loss[road]"):
+        assert _max_rel(fr[name], res[name]) <= 1e-9, name
+    assert fr["chassis.v"][-1] > 5.0
+
+
+def test_a_parameter_set_through_fmpy_acts_as_in_emr(ev_fmu):
+    heavy = {"chassis.mass": 1800.0, "road.mass": 1800.0, "bat.voltage": 300.0}
+    fr = simulate_fmu(str(ev_fmu), stop_time=2.0, output_interval=10 * DT, start_values={"chop.m": 0.6, **heavy})
+    base = _emr(ev_demo(), 2.0, {"chop.m": 0.6})
+    res = _emr(ev_demo(), 2.0, {"chop.m": 0.6}, changes=heavy)
+    assert _max_rel(fr["chassis.v"], res["chassis.v"]) <= 1e-9
+    # and it moved the result: a heavier car is slower
+    assert fr["chassis.v"][-1] < base["chassis.v"][-1] - 0.1
+
+
+def test_an_initial_state_parameter_starts_the_state(ev_fmu):
+    fr = simulate_fmu(str(ev_fmu), stop_time=0.1, output_interval=DT,
+                      start_values={"chop.m": 0.6, "L.initial_current": 20.0})
+    res = ev_demo().compile(dt=DT, method="rk4", engine="python").run(0.1, {"chop.m": 0.6}, initial={"L.i": 20.0}, log_every=1)
+    assert fr["L.i"][0] == 20.0
+    assert _max_rel(fr["L.i"], res["L.i"]) <= 1e-9
+
+
+def _slave(path, tmp_path):
+    md = fmpy.read_model_description(str(path))
+    unzipped = fmpy.extract(str(path), str(tmp_path / "x"))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="t")
+    fmu.instantiate(loggingOn=True, callbacks=None)
+    return md, fmu
+
+
+def test_a_step_that_is_not_a_whole_number_of_steps_is_an_error(ev_fmu, tmp_path):
+    md, fmu = _slave(ev_fmu, tmp_path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([vr["chop.m"]], [0.6])
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 5 * DT)                       # a whole number of steps: fine
+    with pytest.raises(FMICallException) as err:
+        fmu.doStep(5 * DT, 2.5 * DT)              # half a step: refused
+    assert err.value.status == fmpy.fmi2.fmi2Error
+    with pytest.raises(FMICallException):
+        fmu.doStep(7 * DT, DT)                    # a communication point that is not the FMU's time
+    # the refusals changed nothing: the FMU goes on from where it was
+    fmu.doStep(5 * DT, 5 * DT)
+    v = fmu.getReal([vr["chassis.v"]])[0]
+    fmu.terminate()
+    fmu.freeInstance()
+    res = _emr(ev_demo(), 10 * DT, {"chop.m": 0.6}, every=1)
+    assert abs(v - res["chassis.v"][-1]) <= 1e-12
+
+
+def test_the_refusal_is_logged_with_the_step(ev_fmu, tmp_path):
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+
+    messages = []
+    md = fmpy.read_model_description(str(ev_fmu))
+    unzipped = fmpy.extract(str(ev_fmu), str(tmp_path / "y"))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="t")
+    cb = fmi2CallbackFunctions()
+
+    def logger(env, name, status, category, message):
+        messages.append(message.decode())
+
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    fmu.instantiate(loggingOn=True, callbacks=cb)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    with pytest.raises(FMICallException):
+        fmu.doStep(0.0, 1.5 * DT)
+    fmu.freeInstance()
+    assert any("not a whole number of the internal step" in m and "1.5" in m for m in messages), messages
+
+
+def test_an_adaptive_method_is_refused(tmp_path):
+    with pytest.raises(ExportError, match="fixed-step"):
+        export_fmu(ev_demo(), tmp_path / "x.fmu", method="RK45")
+
+
+def test_the_sources_build_on_another_platform(ev_fmu, tmp_path):
+    import subprocess
+    import zipfile
+
+    with zipfile.ZipFile(ev_fmu) as zf:
+        names = set(zf.namelist())
+        zf.extractall(tmp_path)
+    assert {"modelDescription.xml", "sources/fmu.c", "sources/model.h", "sources/buildDescription.xml",
+            "sources/fmi2Functions.h", "binaries/linux64/ev_demo.so"} <= names
+    out = tmp_path / "again.so"
+    subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-std=c99",
+                    str(tmp_path / "sources" / "fmu.c"), "-o", str(out), "-lm"], check=True)
+    assert out.stat().st_size > 0
