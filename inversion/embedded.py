@@ -148,6 +148,16 @@ def _fields(names, taken=None) -> list[str]:
     return out
 
 
+def _param_docs(graph, names) -> list[str]:
+    # element.field: the description of each parameter, its unit in it ("gain [1/s]")
+    out = []
+    for n in names:
+        for fname, spec in type(graph.elements[n].params).model_fields.items():
+            desc = " ".join((spec.description or "").split()).replace("*/", "* /")
+            out.append(f"{n}.{fname}: {desc}" if desc else f"{n}.{fname}")
+    return out
+
+
 def _initializer(unit, flat) -> str:
     # the brace initializer of the parameter structs: element by element, a table in braces
     from emr.codegen.ctranslate import c_literal
@@ -225,7 +235,8 @@ def export_control(control, directory, dt: float | None = None, name: str | None
         V0[lay.value_index(q)] = float(v0[sim.layout.value_index(q)])
     drives = {}
     for alias, q in vg.alias.items():
-        if q in part.tuning and vg.vars.get(alias) is None and alias.split(".")[0] not in part.elements:
+        owner = alias.partition(".")[0]
+        if q in part.tuning and alias != q and owner in graph.elements and owner not in part.elements:
             drives.setdefault(q, alias)
     taken: set = set()
     mf, rf = _fields(part.measurements, taken), _fields(part.references, taken)
@@ -258,8 +269,9 @@ def export_control(control, directory, dt: float | None = None, name: str | None
     h += struct(f"{name}_references", rf, part.references, "references: the objectives the control follows")
     h += struct(f"{name}_tuning_inputs", tf, part.tuning, "tuning inputs: what the control imposes on the plant",
                 [drives.get(q, q) for q in part.tuning])
-    h += ["/* the parameters of the control blocks: one struct per block, fields in the block's units */",
-          f"typedef {unit.prefix}_params {name}_params;",
+    h += ["/* the parameters of the control blocks: one struct per block (a member named after it):"]
+    h += [f"     {line}" for line in _param_docs(graph, part.elements)]
+    h += ["*/", f"typedef {unit.prefix}_params {name}_params;",
           "/* the state of the control between two steps */",
           "typedef struct {"]
     for i, q in enumerate(part.states):
@@ -282,6 +294,9 @@ def export_control(control, directory, dt: float | None = None, name: str | None
           f"               const {name}_references *references, {name}_tuning_inputs *tuning_inputs);",
           "", f"#endif /* {P}_CONTROL_H */", ""]
     body = unit.source[len(unit.header):] if unit.source.startswith(unit.header) else unit.source
+    # the control reads no input table: the unit's table look-up is unused, which
+    # -Wunused-function refuses of a static function that is not inline
+    body = body.replace("static void emr_segment(", "static inline void emr_segment(")
     flat = unit.flat_params(program.params)
 
     def arr(ctype, cname, vals, fmt):
