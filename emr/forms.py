@@ -42,6 +42,7 @@ from numba.extending import register_jitable
 
 from .cache import LRU, fingerprint
 from .errors import SharedElementError
+from .jit import define_functions
 from .ports import EFFORT, FLOW, IN, OUT, Port
 
 DEFAULT = "default"
@@ -235,8 +236,8 @@ def _wrap(fn, *, through=frozenset(), negate_out=False, first=None):
     name = getattr(fn, "__name__", "relation")
     src = f"def {name}({', '.join(['p'] + order)}):\n    return {body}\n"
     ns: dict = {"_f": _jitable(fn, print_)}
-    exec(compile(src, f"<emr form of {name}>", "exec"), ns)
-    wrapped = ns[name]
+    # registered with linecache: its source is readable (tracebacks, emr.codegen.ctranslate)
+    wrapped = define_functions(src, [name], ns, f"emr form of {name}")[name]
     wrapped.__doc__ = fn.__doc__
     _WRAP_CACHE[key] = wrapped
     return wrapped

@@ -21,6 +21,7 @@ already exceeds it at the initial state.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -68,6 +69,11 @@ class Simulation:
         ``"rosenbrock"`` is refused with a `CompileError` giving the new one.
     engine : {"numba", "python"}
         Compiled loop or plain-Python reference loop (fixed steps only).
+    backend : {"numba", "c"}
+        What compiles the loop: numba, or the system C compiler (`emr.cbackend`: the
+        program written as C by `emr.codegen.c`, every relation translated from its
+        Python source, loaded in-process; a relation outside the C subset is a
+        `CompileError` naming it).  Same results within rounding, same API.
     audit : bool
         Integrate link powers and losses for `Result.energy_audit` (a few extra states).
     rtol, atol : float
@@ -103,7 +109,7 @@ class Simulation:
     def __init__(self, graph, dt: float | None = None, method: str = "rk4", *, engine: str = "numba",
                  audit: bool = True, rtol: float = 1e-6, atol: float = 1e-9,
                  allow_discontinuous: bool = False, max_wall_s: float = 600.0, cache: bool | None = None,
-                 jacobian_every: int = codegen.JACOBIAN_EVERY):
+                 jacobian_every: int = codegen.JACOBIAN_EVERY, backend: str = "numba"):
         graph.check()
         if isinstance(jacobian_every, bool) or not isinstance(jacobian_every, int) or jacobian_every < 1:
             raise CompileError(f"jacobian_every must be an integer >= 1 (got {jacobian_every!r})")
@@ -116,6 +122,10 @@ class Simulation:
             raise CompileError(f"method '{method}' needs a fixed step dt > 0 s (got {dt!r})")
         if engine not in ("numba", "python"):
             raise CompileError(f"unknown engine {engine!r}: use 'numba' or 'python'")
+        if backend not in ("numba", "c"):
+            raise CompileError(f"unknown backend {backend!r}: use 'numba' or 'c'")
+        if backend == "c" and engine != "numba":
+            raise CompileError(f"backend 'c' compiles the loop: engine {engine!r} is the plain-Python loop")
         if method in ADAPTIVE and not allow_discontinuous:
             rough = [f"{el.name} ({type(el).__name__})" for el in graph.elements.values() if not el.is_smooth()]
             if rough:
@@ -129,15 +139,17 @@ class Simulation:
         self.graph = graph
         self.dt = dt
         self.method = method
-        self.engine = engine if method in FIXED else "numba"
+        self.engine = "c" if backend == "c" else (engine if method in FIXED else "numba")
+        self.backend = backend
         self.rtol, self.atol = rtol, atol
         self.max_wall_s = max_wall_s
         self.allow_discontinuous = allow_discontinuous
         self.vg = graph.variables()
         t0 = time.perf_counter()
         self.jacobian_every = jacobian_every
-        src, layout, rels, params = codegen.generate(graph, self.vg, method if method in FIXED else "euler", audit,
-                                                     jacobian_every)
+        program = codegen.generate_program(graph, self.vg, method if method in FIXED else "euler", audit,
+                                           jacobian_every)
+        src, layout, rels, params = codegen.python.emit(program), program.layout, program.relations, program.params
         self.source, self.layout, self.params = src, layout, params
         # the relations as compiled, for the plain-Python reference and `evaluate`
         self._relations = rels
@@ -147,10 +159,17 @@ class Simulation:
                                f"({', '.join(n for n, _ in layout.discrete_blocks)}) need a fixed-step method")
         if method in FIXED:
             self._sample_steps()
-        self._ns = jit.build(src, rels, compiled=self.engine == "numba", name=graph.name, cache=cache,
-                             types=" ".join(type(p).__name__ for p in params))
-        self._py_ns = self._ns if self.engine == "python" else None
+        self._program = program
+        self._cache_option = cache
         self.cache_hit = False
+        if self.engine == "c":
+            from . import cbackend
+            self._ns = cbackend.build(program, name=graph.name, graph=graph, cache=cache)
+            self.cache_hit = self._ns["_cache_hit"]
+        else:
+            self._ns = jit.build(src, rels, compiled=self.engine == "numba", name=graph.name, cache=cache,
+                                 types=" ".join(type(p).__name__ for p in params))
+        self._py_ns = self._ns if self.engine == "python" else None
         if self.engine == "numba":
             self.cache_hit = self._compile(self.params)
         self.compile_s = time.perf_counter() - t0
@@ -268,6 +287,15 @@ class Simulation:
         new.graph = graph
         new.params = tuple(el.params.as_tuple() for el in graph.elements.values())
         new._step_check = self.method in REAL_AXIS and self.layout.nx > 0  # other values, other modes
+        if self.engine == "c":
+            from . import cbackend
+            from .codegen.c import params_shape
+            if params_shape(new.params) != params_shape(self.params):
+                # tables of other lengths: other parameter structs, the unit emitted again
+                t0 = time.perf_counter()
+                new._program = dataclasses.replace(self._program, params=new.params)
+                new._ns = cbackend.build(new._program, name=graph.name, graph=graph, cache=self._cache_option)
+                new.compile_s = self.compile_s + time.perf_counter() - t0
         if self.engine == "numba":
             import numba
             if numba.typeof(new.params) != numba.typeof(self.params):

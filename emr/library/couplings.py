@@ -6,6 +6,7 @@ from pydantic import Field
 from ..cache import LRU
 from ..domains import DOMAINS, ELECTRICAL, ROTATION, TRANSLATION
 from ..elements import MonoCoupling
+from ..jit import define_functions
 from ..params import Params
 from ..ports import EFFORT, FLOW, IN, OUT, Port
 
@@ -149,9 +150,10 @@ def shared_relation(arg: str):
     """
     fn = _SHARED_CACHE.get(arg)
     if fn is None:
-        ns: dict = {}
-        exec(f"def shared(p, {arg}):\n    return {arg}\n", ns)
-        fn = _SHARED_CACHE[arg] = ns["shared"]
+        # registered with linecache (define_functions): its source is readable, for
+        # tracebacks and for the C translator (emr.codegen.ctranslate)
+        src = f"def shared(p, {arg}):\n    return {arg}\n"
+        fn = _SHARED_CACHE[arg] = define_functions(src, ["shared"], {}, f"emr shared {arg}")["shared"]
     return fn
 
 
