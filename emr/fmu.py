@@ -10,7 +10,7 @@
 * ``sources/``: the translation unit of the C emitter (`emr.codegen.c`), the wrapper of
   this module (``fmu.c``: the FMI functions over the generated ``_loop`` and ``_eval``),
   the FMI headers and ``buildDescription.xml``, so that another platform builds it
-  (``cc -shared -fPIC -O2 -ffp-contract=off sources/fmu.c -lm``);
+  (``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared sources/fmu.c -lm``);
 * ``binaries/<platform>/NAME.so`` (``.dylib``, ``.dll``) built here with the system
   compiler.
 
@@ -55,9 +55,6 @@ from .variables import DISCRETE
 
 #: Where the FMI 2.0 headers (2-clause BSD, Modelica Association) are kept in the package.
 FMI_HEADERS = Path(__file__).with_name("fmi")
-#: Flags of the binary built here; no fast-math and no contraction into fused
-#: multiply-adds, so that the FMU computes the numbers of the numba loop.
-CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-std=c99")
 
 
 class ExportError(EMRError):
@@ -320,31 +317,26 @@ def platform_folder() -> tuple[str, str]:
     return "linux" + bits, ".so"
 
 
-def compiler(cc: str | None = None) -> str:
-    """The C compiler the FMU is built with: ``cc`` (or ``$CC``), found on the ``PATH``.
+def build_shared(sources: Path, source: str, out: Path) -> Path:
+    """Compile ``sources/source`` into the shared library ``out`` with the C backend's compiler and flags.
+
+    The flags are `emr.codegen.c.CFLAGS` (no fast-math, no contraction into fused
+    multiply-adds): the FMU computes the numbers of the numba loop.
 
     Raises
     ------
+    emr.CompileError
+        No C compiler (the message says what to install).
     ExportError
-        No compiler found; the message says what to install.
+        The compiler failed (its messages quoted).
     """
-    import os
+    from .cbackend import compiler
+    from .codegen.c import CFLAGS
 
-    name = cc or os.environ.get("CC") or "cc"
-    found = shutil.which(name)
-    if found is None:
-        raise ExportError(f"no C compiler '{name}' on the PATH: install one (Debian/Ubuntu: apt-get install gcc; "
-                          "macOS: xcode-select --install) or name it with CC=...")
-    return found
-
-
-def build_shared(sources: Path, source: str, out: Path, cc: str | None = None,
-                 flags: tuple[str, ...] = CFLAGS) -> Path:
-    """Compile ``sources/source`` into the shared library ``out`` (``-lm``)."""
-    cmd = [compiler(cc), *flags, "-I", str(sources), str(sources / source), "-o", str(out), "-lm"]
+    cmd = [compiler(), *CFLAGS, "-I", str(sources), str(sources / source), "-o", str(out), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
-        raise ExportError(f"the C compiler failed on {source} ({' '.join(cmd[:1] + list(flags))}):\n"
+        raise ExportError(f"the C compiler failed on {source} ({' '.join(cmd[:1] + list(CFLAGS))}):\n"
                           f"{proc.stderr.strip()[:4000]}")
     return out
 
@@ -398,7 +390,7 @@ def glue(unit, iface: FmuInterface) -> str:
 
 
 def export_fmu(graph, path, dt: float | None = None, method: str | None = None, *, inputs: dict | None = None,
-               binary: bool = True, cc: str | None = None) -> Path:
+               binary: bool = True) -> Path:
     """Write the FMI 2.0 co-simulation FMU of ``graph`` to ``path`` (``NAME.fmu``).
 
     Parameters
@@ -417,8 +409,6 @@ def export_fmu(graph, path, dt: float | None = None, method: str | None = None, 
         element's default, else 0.
     binary : bool
         Build this platform's binary (``binaries/<platform>/``) besides the sources.
-    cc : str, optional
-        The C compiler (default ``$CC``, else ``cc``).
 
     Raises
     ------
@@ -463,7 +453,7 @@ def export_fmu(graph, path, dt: float | None = None, method: str | None = None, 
             folder, ext = platform_folder()
             out = root / "binaries" / folder
             out.mkdir(parents=True)
-            build_shared(src, "fmu.c", out / (ident + ext), cc)
+            build_shared(src, "fmu.c", out / (ident + ext))
         path.parent.mkdir(parents=True, exist_ok=True)
         with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
             for f in sorted(root.rglob("*")):

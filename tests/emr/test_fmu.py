@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-pytest.importorskip("emr.codegen.c", reason="the C emitter (branch h-cemit) is not merged yet")
+
 from fmpy import simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402

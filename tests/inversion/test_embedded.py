@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("emr.codegen.c", reason="the C emitter (branch h-cemit) is not merged yet")
+
 
 from inversion import derive_control  # noqa: E402
 from inversion.embedded import EmbeddedError, control_part, export_control  # noqa: E402
