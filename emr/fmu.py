@@ -75,6 +75,7 @@ class FmuVariable:
     start: float | None = None
     initial: str | None = None
     sets_state: int | None = None  # index of the state a fixed parameter starts
+    table: tuple | None = None     # an input's (times, values) until it is set
 
 
 @dataclass
@@ -104,7 +105,19 @@ def _unit(u: str | None) -> str:
 _UNIT = re.compile(r"\[([^\]]+)\]\s*$")
 
 
-def interface(graph, layout, vg, params: tuple) -> FmuInterface:
+def _default_table(name: str, value):
+    # an input's default as the loop reads it: a constant, or a (times, values) table
+    from .inputs import to_table
+
+    if isinstance(value, bool) or not isinstance(value, (int, float, tuple)):
+        return None  # a callable or an array on a step grid: the FMU starts it at 0
+    try:
+        return to_table(name, value, 0.0, math.inf, None)
+    except EMRError:
+        return None
+
+
+def interface(graph, layout, vg, params: tuple, given: dict | None = None) -> FmuInterface:
     """The FMU's scalars: inputs, outputs (states, audit integrals, values), parameters.
 
     Value references: the states from 0, the audit integrals and the values after them
@@ -132,10 +145,13 @@ def interface(graph, layout, vg, params: tuple) -> FmuInterface:
         info = vg.vars[q]
         if q in inputs:
             el = graph.elements[info.element]
-            default = el.input_defaults().get(info.local)
-            start = float(default) if isinstance(default, (int, float)) else 0.0
-            add(name=q, causality="input", variability="continuous", unit=_unit(info.unit),
-                description=info.description or "input", where=("v", j), start=start)
+            default = (given or {}).get(q, el.input_defaults().get(info.local))
+            table = _default_table(q, default)
+            desc = info.description or "input"
+            if table is not None and table[0].size > 1:
+                desc += " (until set, it follows its default table)"
+            add(name=q, causality="input", variability="continuous", unit=_unit(info.unit), description=desc,
+                where=("v", j), start=float(table[1][0]) if table is not None else 0.0, table=table)
         else:
             add(name=q, causality="output", variability="discrete" if info.role == DISCRETE else "continuous",
                 unit=_unit(info.unit), description=info.description or info.role, where=("v", j))
@@ -208,11 +224,12 @@ def model_description(graph, dt: float | None = None, method: str = "euler", *, 
     return description_xml(graph, program, vg, dt, guid or "{00000000-0000-0000-0000-000000000000}", t_end)
 
 
-def description_xml(graph, program, vg, dt: float, guid: str, t_end: float | None = None) -> str:
+def description_xml(graph, program, vg, dt: float, guid: str, t_end: float | None = None,
+                    given: dict | None = None) -> str:
     """The XML text of `model_description` for a generated ``program``."""
     from . import __version__
 
-    iface = interface(graph, program.layout, vg, program.params)
+    iface = interface(graph, program.layout, vg, program.params, given)
     ident = identifier(graph.name)
     units = sorted({v.unit for v in iface.variables if v.unit})
     desc = (graph.meta.get("description") or f"EMR graph '{graph.name}'")
@@ -276,6 +293,24 @@ def _c_string(s: str) -> str:
     return '"' + s.encode("unicode_escape").decode("ascii").replace('"', '\\"') + '"'
 
 
+def _table(v: FmuVariable):
+    if v.table is None:
+        return [0.0], [v.start or 0.0]
+    return [float(t) for t in v.table[0]], [float(y) for y in v.table[1]]
+
+
+def _table_len(v: FmuVariable) -> int:
+    return len(_table(v)[0])
+
+
+def _offsets(counts) -> list[int]:
+    out, at = [], 0
+    for n in counts:
+        out.append(at)
+        at += n
+    return out
+
+
 def model_header(sim, iface: FmuInterface, guid: str, glue: str) -> str:
     """``model.h`` of the wrapper: sizes, start values, value references, the calls into the loop."""
     lay = sim.layout
@@ -294,6 +329,11 @@ def model_header(sim, iface: FmuInterface, guid: str, glue: str) -> str:
              _c_array("double", "EMR_V0", v0, _c_double),
              _c_array("int64_t", "EMR_INPUT_V", [v.where[1] for v in inputs]),
              _c_array("double", "EMR_INPUT_START", [v.start for v in inputs], _c_double),
+             f"#define EMR_NTAB {max(sum(_table_len(v) for v in inputs), 1)}",
+             _c_array("double", "EMR_TABLE_T", [t for v in inputs for t in _table(v)[0]], _c_double),
+             _c_array("double", "EMR_TABLE_V", [y for v in inputs for y in _table(v)[1]], _c_double),
+             _c_array("int64_t", "EMR_TABLE_OFF", _offsets([_table_len(v) for v in inputs])),
+             _c_array("int64_t", "EMR_TABLE_CNT", [_table_len(v) for v in inputs]),
              _c_array("int64_t", "EMR_SAMPLE_STEPS", list(sim._sample_steps()) if lay.discrete_blocks else []),
              _c_array("unsigned int", "EMR_PARAM_VR", [v.vr for v in params]),
              _c_array("double", "EMR_PARAM_START", [float(sim.params[v.where[1]][v.where[2]]) for v in params],
@@ -354,7 +394,7 @@ def build_description(ident: str) -> str:
             '</fmiBuildDescription>\n')
 
 
-def glue(unit, iface: FmuInterface) -> str:
+def glue(unit, iface: FmuInterface, params: tuple) -> str:
     """The part of ``model.h`` that calls the C emitter's unit ``unit`` (`emr.codegen.c.CUnit`).
 
     The loop is called with ``last_call = 0`` (a communication step is never known to be
@@ -376,6 +416,9 @@ def glue(unit, iface: FmuInterface) -> str:
         f"typedef struct {{ double p[{unit.n_params}]; }} emr_params_t;",
         "#define EMR_PARAMS_T emr_params_t",
         _c_array("int64_t", "EMR_PARAM_OFFSET", offs),
+        "/* the whole parameter vector, tables included (the scalars are set from pvalues) */",
+        _c_array("double", "EMR_PARAM_FLAT", unit.flat_params(params), _c_double),
+        "#define EMR_PARAMS_DEFAULT(params) memcpy((params)->p, EMR_PARAM_FLAT, sizeof EMR_PARAM_FLAT)",
         "#define EMR_SET_PARAM(params, i, value) ((params)->p[EMR_PARAM_OFFSET[i]] = (value))",
         "/* one row is logged at step 0 only: phase = k_start % log_every is 0 there alone */",
         "#define EMR_LOG_EVERY INT64_C(4611686018427387904)",
@@ -405,8 +448,10 @@ def export_fmu(graph, path, dt: float | None = None, method: str | None = None, 
         ``"euler"``, ``"rk4"`` or ``"linear-implicit-euler"`` (``graph.meta["method"]``,
         else Euler).
     inputs : dict, optional
-        Start values of the inputs (constants); an input not given starts at its
-        element's default, else 0.
+        The inputs' values until the importer sets them: constants or ``(times, values)``
+        tables (a closed loop's cycle, ``control.inputs``); an input not given follows its
+        element's default (a start's ramp), else 0.  Once set, an input holds the value
+        set (zero-order hold over the communication step).
     binary : bool
         Build this platform's binary (``binaries/<platform>/``) besides the sources.
 
@@ -430,13 +475,11 @@ def export_fmu(graph, path, dt: float | None = None, method: str | None = None, 
     program = _program(sim)
     ident = identifier(graph.name)
     unit = cemit.emit(program, prefix=f"{ident}_model", graph=sim.graph)
-    iface = interface(sim.graph, sim.layout, sim.vg, sim.params)
-    for v in iface.by_causality("input"):
-        if inputs and v.name in inputs and isinstance(inputs[v.name], (int, float)):
-            v.start = float(inputs[v.name])
+    given = {sim.layout.alias.get(k, k): v for k, v in (inputs or {}).items()}
+    iface = interface(sim.graph, sim.layout, sim.vg, sim.params, given)
     guid = "{" + _uuid(unit.source) + "}"
-    xml = description_xml(sim.graph, program, sim.vg, dt, guid)
-    header = model_header(sim, iface, guid, glue(unit, iface))
+    xml = description_xml(sim.graph, program, sim.vg, dt, guid, given=given)
+    header = model_header(sim, iface, guid, glue(unit, iface, program.params))
     path = Path(path)
     with tempfile.TemporaryDirectory(prefix="emr-fmu-") as tmp:
         root = Path(tmp)

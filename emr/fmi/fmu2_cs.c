@@ -34,8 +34,8 @@ typedef struct {
     double v[EMR_NV > 0 ? EMR_NV : 1];
     double work[6 * EMR_NW];
     double log[2 * EMR_NCOL];
-    double input_times[EMR_NI > 0 ? EMR_NI : 1];
-    double input_values[EMR_NI > 0 ? EMR_NI : 1];
+    double input_times[EMR_NTAB];
+    double input_values[EMR_NTAB];
     int64_t input_offsets[EMR_NI > 0 ? EMR_NI : 1];
     int64_t input_counts[EMR_NI > 0 ? EMR_NI : 1];
     int64_t input_cursors[EMR_NI > 0 ? EMR_NI : 1];
@@ -88,16 +88,20 @@ static void start(Instance *c) {
     memset(c->work, 0, sizeof c->work);
     for (i = 0; i < (size_t)EMR_NX; ++i) c->x[i] = EMR_X0[i];
     for (i = 0; i < (size_t)EMR_NV; ++i) c->v[i] = EMR_V0[i];
+    /* every input follows its default table (a constant: one sample) until it is set */
+    for (i = 0; i < (size_t)EMR_NTAB; ++i) {
+        c->input_times[i] = EMR_TABLE_T[i];
+        c->input_values[i] = EMR_TABLE_V[i];
+    }
     for (i = 0; i < (size_t)EMR_NI; ++i) {
-        c->input_times[i] = 0.0;
-        c->input_values[i] = EMR_INPUT_START[i];
-        c->input_offsets[i] = (int64_t)i;
-        c->input_counts[i] = 1;
+        c->input_offsets[i] = EMR_TABLE_OFF[i];
+        c->input_counts[i] = EMR_TABLE_CNT[i];
         c->input_cursors[i] = 0;
         c->v[EMR_INPUT_V[i]] = EMR_INPUT_START[i];
     }
     for (i = 0; i < (size_t)EMR_NB; ++i) { c->sample_steps[i] = EMR_SAMPLE_STEPS[i]; c->due[i] = 0; }
     if (EMR_NB == 0) { c->sample_steps[0] = 1; c->due[0] = 0; }
+    EMR_PARAMS_DEFAULT(&c->params);
     for (i = 0; i < (size_t)EMR_NP; ++i) c->pvalues[i] = EMR_PARAM_START[i];
     c->k = 0;
     c->t0 = 0.0;
@@ -236,7 +240,10 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
             for (j = 0; j < (size_t)EMR_NI; ++j)
                 if ((size_t)EMR_INPUT_V[j] == at) input = (int)j;
         if (where == 1 && input >= 0) {
-            c->input_values[input] = value[i];
+            /* from now on the input is the value set: a table of one sample */
+            c->input_values[c->input_offsets[input]] = value[i];
+            c->input_counts[input] = 1;
+            c->input_cursors[input] = 0;
             c->v[at] = value[i];
         } else if (where == 2 && EMR_PARAM_SETTABLE[at]
                    && (EMR_PARAM_STATE[at] < 0 || c->phase == ST_INSTANTIATED || c->phase == ST_INIT)) {
