@@ -163,3 +163,86 @@ def test_the_sources_build_on_another_platform(ev_fmu, tmp_path):
     subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-std=c99",
                     str(tmp_path / "sources" / "fmu.c"), "-o", str(out), "-lm"], check=True)
     assert out.stat().st_size > 0
+
+
+# --- the closed FCHEV over 60 s of WLTC 3b -------------------------------------------------
+
+FCHEV_DT, FCHEV_H, FCHEV_T = 1e-4, 1e-2, 60.0
+
+
+@pytest.fixture(scope="module")
+def fchev(tmp_path_factory):
+    from emr.cli import load_model
+    from inversion import derive_control
+
+    control = derive_control(load_model("fchev"))
+    path = export_fmu(control.graph, tmp_path_factory.mktemp("fchev") / "fchev.fmu", dt=FCHEV_DT,
+                      method="euler", inputs=control.inputs)
+    return control, path
+
+
+def _held(times, values):
+    # the signal FMPy applied: values[i] over [times[i], times[i+1]), as an emr table whose
+    # steps sit half a step before each communication point (no rounding of t can cross them)
+    br = np.asarray(times[1:-1]) - FCHEV_DT / 2
+    t = np.concatenate([[times[0]], np.repeat(br, 2), [times[-1]]])
+    return t, np.repeat(np.asarray(values), 2)
+
+
+def _wltc_signal(control):
+    tv, vv = control.inputs["ref.v"]
+    tr, vr = control.inputs["ref.v_rate"]
+    keep = tv <= FCHEV_T + 1.0
+    return np.array(list(zip(tv[keep], vv[keep], np.interp(tv[keep], tr, vr))),
+                    dtype=[("time", float), ("ref.v", float), ("ref.v_rate", float)])
+
+
+@pytest.mark.slow
+def test_the_closed_fchev_fmu_matches_emr_over_60_s_of_wltc(fchev):
+    control, path = fchev
+    assert validate_fmu(str(path)) == []
+    md = fmpy.read_model_description(str(path))
+    names = ["ref.v", "ref.v_rate"] + [v.name for v in md.modelVariables if v.causality == "output"]
+    fr = simulate_fmu(str(path), stop_time=FCHEV_T, output_interval=FCHEV_H, input=_wltc_signal(control),
+                      output=names)
+    # the input over step i is read back after it (FMPy samples after each step)
+    inputs = {n: _held(fr["time"], fr[n][1:]) for n in ("ref.v", "ref.v_rate")}
+    res = control.graph.compile(dt=FCHEV_DT, method="euler").run(FCHEV_T, inputs,
+                                                                 log_every=round(FCHEV_H / FCHEV_DT))
+    assert np.allclose(fr["time"], res.t, rtol=0, atol=1e-9)
+    # FMPy samples the outputs after a step, before it sets the next inputs: the states and
+    # the energy integrals are those of emr's row; a value fed through by an input is the
+    # next test's
+    xs = [n for n in names[2:] if n in res.layout.states or n.startswith("E")]
+    devs = {n: _max_rel(fr[n], res[n]) for n in xs}
+    assert max(devs.values()) <= 1e-9, max(devs.items(), key=lambda kv: kv[1])
+    assert len(xs) >= 19 and res["chassis.v"].max() > 10.0  # the car drove
+
+
+@pytest.mark.slow
+def test_the_closed_fchev_fmu_with_inputs_set_between_steps_matches_every_output(fchev, tmp_path):
+    control, path = fchev
+    md, fmu = _slave(path, tmp_path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outs = [v.name for v in md.modelVariables if v.causality == "output"]
+    sig = _wltc_signal(control)
+    n = round(FCHEV_T / FCHEV_H)
+    times = np.arange(n + 1) * FCHEV_H
+    u = {k: np.interp(times, sig["time"], sig[k]) for k in ("ref.v", "ref.v_rate")}
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    rows = []
+    for i in range(n + 1):
+        fmu.setReal([vr["ref.v"], vr["ref.v_rate"]], [u["ref.v"][i], u["ref.v_rate"][i]])
+        rows.append(fmu.getReal([vr[o] for o in outs]))   # evaluated again with the inputs just set
+        if i < n:
+            fmu.doStep(times[i], FCHEV_H)
+    fmu.terminate()
+    fmu.freeInstance()
+    got = np.array(rows)
+    inputs = {k: _held(np.append(times, times[-1] + FCHEV_H), u[k]) for k in u}
+    res = control.graph.compile(dt=FCHEV_DT, method="euler").run(FCHEV_T + FCHEV_H, inputs,
+                                                                 log_every=round(FCHEV_H / FCHEV_DT))
+    worst = max(((_max_rel(got[:, j], res[o][:n + 1]), o) for j, o in enumerate(outs)))
+    assert worst[0] <= 1e-9, worst
