@@ -72,8 +72,10 @@ def run(args: argparse.Namespace) -> int:
 
         dt, _ = _meta_step(graph, args.dt, None)
         control = derive_control(graph)
-        paths = export_control(control, args.output, dt=dt, name=args.name)
-        print("wrote " + ", ".join(str(p) for p in paths))
+        ex = export_control(control, args.output, dt=dt, name=args.name)
+        print(f"wrote {ex.header} and {ex.source}: {len(ex.measurements)} measurements, "
+              f"{len(ex.references)} references, tuning inputs {', '.join(p for _, p, _ in ex.tuning)}; "
+              f"{ex.name}_step every {ex.dt:g} s")
         return 0
     raise EMRError(f"emr export: unknown format {args.format!r}")  # pragma: no cover - argparse refuses it
 
