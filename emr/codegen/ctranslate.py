@@ -438,6 +438,7 @@ class _Function:
                 except ValueError:
                     pass
         self.result = UNKNOWN
+        self.extra: dict = {}    # temporaries of the results of calls, declared with the locals
         self.calls: set = set()
         self.emitting = False
         self.tmp = 0
@@ -474,6 +475,7 @@ class _Function:
         self.out_result = result
         self.emitting = True
         self.calls = set()
+        self.tmp, self.extra = 0, {}
         lines = self.block(body)
         args = [self.c_param(n, t) for n, t in self.argtypes.items()]
         if isinstance(result, Results):
@@ -499,8 +501,10 @@ class _Function:
                 decls.append(f"  {t.c} {name} = 0;")
             else:
                 self.refuse(self.node, f"local '{name}' of '{self.fn.__qualname__}' is never given a value")
+        decls += [f"  {t.c} {n} = 0;" for n, t in self.extra.items()]
         # every argument and local is used, for the compilers' -Wunused warnings
-        unused = [f"  (void){n};" for n in list(self.argtypes) + [n for n in self.env if n not in self.argtypes]]
+        unused = [f"  (void){n};" for n in list(self.argtypes) + [n for n in self.env if n not in self.argtypes]
+                  + list(self.extra)]
         origin = f"{self.fn.__module__ or 'generated'}.{self.fn.__qualname__} ({_short(self.file, self.fn)}, line {self.line(self.node)})"
         text = "\n".join([f"/* {origin} */", head + " {", *decls, *unused, *lines, "}"])
         return CFunction(self.cname, text, result, tuple(sorted(self.calls)), origin)
@@ -809,6 +813,19 @@ class _Function:
             if t is None or not (isinstance(t, Scalar) or t is UNKNOWN):
                 self.refuse(node, "the branches of 'a if c else b' are not both numbers")
             return f"({c} ? {self.cast(a, ta, t)} : {self.cast(b, tb, t)})", t
+        if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Call) \
+                and isinstance(node.slice, (ast.Constant, ast.UnaryOp)):
+            text, t = self.expr(node.value, allow_results=True)
+            if isinstance(t, Results):
+                # one result of several, f(...)[k]: the call fills temporaries, the comma
+                # operator gives the one asked for
+                k = _constant_index(node.slice, len(t.items))
+                if k is None:
+                    self.refuse(node, f"index a call's {len(t.items)} results by a constant")
+                temps = [self.temp() for _ in t.items]
+                for n, ti in zip(temps, t.items):
+                    self.extra[n] = ti
+                return f"({text.format(*[f'&{n}' for n in temps])}, {temps[k]})", t.items[k]
         if isinstance(node, ast.Subscript):
             base, bt = self.expr(node.value)
             if not isinstance(bt, Table):
@@ -1040,6 +1057,19 @@ class _Function:
     def arity(self, node, label, n, want):
         if n != want:
             self.refuse(node, f"{label}() takes {want} argument(s) in the C subset, given {n}")
+
+
+def _constant_index(node, n: int):
+    # a constant index into n items (negative from the end), or None
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub) and isinstance(node.operand, ast.Constant):
+        v = -node.operand.value if isinstance(node.operand.value, int) else None
+    elif isinstance(node, ast.Constant) and isinstance(node.value, int) and not isinstance(node.value, bool):
+        v = node.value
+    else:
+        v = None
+    if v is None or not -n <= v < n:
+        return None
+    return v % n
 
 
 def _short(path: str, fn) -> str:

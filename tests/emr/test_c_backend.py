@@ -1,0 +1,341 @@
+"""The C backend: relations translated to C, the loop compiled by cc, agreement with numba."""
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+from importlib import metadata
+
+import numpy as np
+import pytest
+
+import emr
+from emr import cbackend, codegen
+from emr.codegen import c
+from emr.codegen.ctranslate import CTranslationError
+from emr.errors import CompileError, SimulationError
+from emr.library import Capacitor, Inductor, ResistiveLoad, VoltageSource
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler 'cc' (apt-get install gcc)")
+
+MODELS = sorted(ep.name for ep in metadata.entry_points(group="emr.models"))
+
+
+def _model(name: str, control: bool):
+    from emr.cli import load_model
+    g = load_model(name)
+    inputs = dict(g.meta.get("inputs", {}))
+    if control:
+        from inversion import derive_control
+        ctl = derive_control(g)
+        g, inputs = ctl.graph, {**ctl.graph.meta.get("inputs", {}), **ctl.inputs}
+    return g, inputs
+
+
+def _compiles(source: str, tmp_path, name="unit") -> None:
+    path = tmp_path / f"{name}.c"
+    path.write_text(source)
+    out = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wno-unused-function",
+                          "-c", "-o", str(tmp_path / f"{name}.o"), str(path)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[:3000]
+
+
+def _max_rel_dev(a: np.ndarray, b: np.ndarray) -> float:
+    # relative to the magnitude of each value, absolute below 1 (a value crossing zero)
+    assert a.shape == b.shape
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1.0)))
+
+
+# --- every relation translates ----------------------------------------------------------
+
+def _plant_and_control():
+    # (label, graph) of every registered model, open and with its derived control
+    out = []
+    for name in MODELS:
+        for control in (False, True):
+            try:
+                g, _ = _model(name, control)
+            except emr.EMRError as exc:  # a model without objectives has no derived control
+                if control and "objectives" in str(exc):
+                    continue
+                raise
+            out.append((f"{name}{' closed' if control else ''}", g))
+    return out
+
+
+def _translates_all(graphs, tmp_path) -> int:
+    n = 0
+    for label, g in graphs:
+        rels = c.emit_relations(list(g.elements.values()), prefix="m")
+        want = {(el.name, r) for el in g.elements.values() for r in el.relations}
+        assert set(rels.functions) == want, label
+        _compiles(rels.source, tmp_path, "rels")
+        n += len(want)
+    return n
+
+
+def test_every_relation_of_a_closed_loop_translates(tmp_path):
+    assert _translates_all([("dc-drive closed", _model("dc-drive", True)[0]), ("fchev", _model("fchev", False)[0])],
+                           tmp_path) > 100
+
+
+@pytest.mark.slow
+def test_every_relation_of_the_registered_models_and_their_controls_translates(tmp_path):
+    assert _translates_all(_plant_and_control(), tmp_path) > 500
+
+
+def test_every_control_law_translates(tmp_path):
+    from inversion import derive_control
+    from inversion.laws import CONTROLLERS
+    g, _ = _model("dc-drive", False)
+    accumulations = [el.name for el in g.elements.values() if el.states]
+    seen = set()
+    for law in CONTROLLERS:
+        closed = derive_control(g, controllers={a: law() for a in accumulations}).graph
+        rels = c.emit_relations([el for el in closed.elements.values() if el.name not in g.elements])
+        _compiles(rels.source, tmp_path, law.__name__)
+        seen.add(law.__name__)
+    assert seen == {cl.__name__ for cl in CONTROLLERS}
+
+
+def _declared(cls) -> set:
+    names = set()
+    for port in cls.ports.values() if isinstance(cls.ports, dict) else ():
+        names |= {port.effort, port.flow}
+    for table in (cls.states, cls.inputs, cls.internals, cls.discrete):
+        names |= set(table)
+    return names
+
+
+def test_every_element_class_of_the_library_translates(tmp_path):
+    # at class level, with parameters of the declared fields (tables of their default
+    # length); a relation argument that no declared variable names is a group (a table)
+    from emr.elements import _class_relations
+    from emr.codegen.ctranslate import FLOAT, Struct, Table, Translator
+
+    classes = [obj for obj in vars(emr.library).values()
+               if isinstance(obj, type) and issubclass(obj, emr.Element) and not obj._abstract]
+    assert len(classes) > 20
+    tr = Translator()
+    roots = []
+    for cls in classes:
+        fields = []
+        for fname, info in cls.Params.model_fields.items():
+            default = info.default if isinstance(info.default, (tuple, list)) else None
+            ann = str(info.annotation)
+            if default is not None or "tuple" in ann:
+                fields.append((fname, Table(max(len(default or ()), 2))))
+            else:
+                fields.append((fname, FLOAT))
+        st = Struct(f"P_{cls.__name__}", tuple(fields) or (("no_parameters", FLOAT),))
+        declared = _declared(cls)
+        for rel, fn in _class_relations(cls).items():
+            import inspect
+            args = list(inspect.signature(fn).parameters)[1:]
+            types = [st] + [FLOAT if a in declared or a == "t" else Table(2) for a in args]
+            roots.append(tr.relation(fn, types, f"R_{cls.__name__}__{rel}", cls.__name__, rel))
+    assert len(roots) > 60
+
+
+# --- refusals ------------------------------------------------------------------------------
+
+class _Dict(emr.Params):
+    gain: float = 2.0
+
+
+def _uses_a_dict(p, u):
+    table = {"a": u}
+    return table["a"] * p.gain
+
+
+class _Refused(emr.library.ResistiveLoad):
+    @staticmethod
+    def i(p, u):
+        return _uses_a_dict(p, u)
+
+
+def test_a_relation_outside_the_subset_is_refused_naming_element_relation_file_and_line():
+    g = emr.Graph("refused")
+    g.chain(VoltageSource("bat", voltage=10.0), Inductor("L", inductance=1e-3), Capacitor("C", capacitance=1e-3),
+            _Refused("load", resistance=2.0))
+    with pytest.raises(CTranslationError) as err:
+        g.compile(dt=1e-4, method="euler", backend="c", cache=False)
+    msg = str(err.value)
+    assert "element 'load'" in msg and "relation 'i'" in msg and "test_c_backend.py" in msg
+    assert err.value.line == _uses_a_dict.__code__.co_firstlineno + 1
+    assert err.value.element == "load" and err.value.relation == "i"
+    assert isinstance(err.value, CompileError)
+
+
+def test_a_missing_compiler_says_what_to_install(monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-emr")
+    with pytest.raises(CompileError, match="apt-get install gcc"):
+        cbackend.compiler()
+
+
+# --- the translator's arithmetic ---------------------------------------------------------
+
+def _helper_pow(a, n):
+    return a ** 3 + a ** -2 + a ** n + a ** 0.5
+
+
+def _helper_multi(p, x):
+    lo, hi = x - p.gain, x + p.gain
+    if lo > hi:
+        lo, hi = hi, lo
+    return lo, hi
+
+
+def _helper_loops(p, x):
+    total = 0.0
+    k = 0
+    while k < 3 and total < 100.0:
+        total += x * k
+        k += 1
+    for j in range(1, 4, 2):
+        total -= j
+    m = max(x, 1.0, -x) + min(abs(x), 2) + (x // 0.7) + (x % 0.7) + (7 // 2) + (-7 % 3)
+    return total + m + (1.0 if (x > 0 and not x > 5) else -1.0) + math.floor(x) + _helper_multi(p, x)[1]
+
+
+def _run_c(fn, argtypes, args):
+    # compile fn as a C function and call it with ctypes
+    import ctypes
+    from emr.codegen.ctranslate import FLOAT, Translator
+    tr = Translator()
+    cf = tr.relation(fn, argtypes, "f_under_test", "test", fn.__name__)
+    wrapper = "double call_it(double a, double b) { " + (
+        "return f_under_test(a, (int64_t)b); }" if argtypes[1] != FLOAT else "return f_under_test(a, b); }")
+    src = "#include <math.h>\n#include <stdint.h>\n" + codegen.ctranslate.RUNTIME + "\n".join(tr.definitions([cf])) \
+        + "\n" + wrapper
+    lib, _, _ = cbackend.compile_unit(c.CUnit("t", "", src, [], 0, {}), cache=False, label="test")
+    f = lib.call_it
+    f.restype, f.argtypes = ctypes.c_double, [ctypes.c_double, ctypes.c_double]
+    return f(*args)
+
+
+@pytest.mark.parametrize("a,n", [(1.7, 3), (0.3, -2), (2.5, 0)])
+def test_powers_are_numbas_bit_for_bit(a, n):
+    from emr.codegen.ctranslate import FLOAT, INT
+    import numba
+    assert _run_c(_helper_pow, [FLOAT, INT], (a, n)) == numba.njit(_helper_pow)(a, n)
+
+
+@pytest.mark.parametrize("x", [-3.3, 0.2, 2.0, 7.5])
+def test_loops_branches_and_several_results_are_python_bit_for_bit(x):
+    import ctypes
+    from emr.codegen.ctranslate import FLOAT, Struct, Translator
+    st = Struct("P_t", (("gain", FLOAT),))
+    tr = Translator()
+    cf = tr.relation(_helper_loops, [st, FLOAT], "f_under_test", "test", "loops")
+    src = ("#include <math.h>\n#include <stdint.h>\ntypedef struct { double gain; } P_t;\n"
+           + codegen.ctranslate.RUNTIME + "\n".join(tr.definitions([cf]))
+           + "\ndouble call_it(double g, double x) { P_t p; p.gain = g; return f_under_test(&p, x); }\n")
+    lib, _, _ = cbackend.compile_unit(c.CUnit("t", "", src, [], 0, {}), cache=False, label="test")
+    f = lib.call_it
+    f.restype, f.argtypes = ctypes.c_double, [ctypes.c_double, ctypes.c_double]
+
+    class P:
+        gain = 0.25
+    assert f(0.25, x) == _helper_loops(P, x)
+
+
+# --- the backend ----------------------------------------------------------------------------
+
+def _rlc():
+    g = emr.Graph("rlc-c")
+    g.chain(VoltageSource("bat", voltage=10.0, resistance=0.1), Inductor("L", inductance=1e-3, resistance=0.05),
+            Capacitor("C", capacitance=1e-3), ResistiveLoad("load", resistance=2.0))
+    return g
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4", "linear-implicit-euler"])
+def test_the_c_loop_is_the_python_loop_bit_for_bit(method):
+    g = _rlc()
+    sim = g.compile(dt=1e-4, method=method, backend="c", cache=False)
+    res = sim.run(0.05, log_every=7)
+    ref = sim.run_python_reference(0.05, log_every=7)
+    if method == "linear-implicit-euler":
+        # its matrix inverse is C's Gauss-Jordan, not numpy's LAPACK: the same within rounding
+        assert _max_rel_dev(res.data, ref.data) < 1e-12
+    else:
+        assert np.array_equal(res.data, ref.data)
+    assert sim.engine == "c" and res.info["engine"] == "c"
+    audit = res.energy_audit()
+    assert audit is not None
+
+
+def test_inputs_reach_the_c_loop_as_tables_and_in_chunks():
+    from emr.examples import ev_demo
+    sim = ev_demo().compile(dt=1e-4, method="euler", backend="c", cache=False)
+    table = {"chop.m": ([0.0, 0.1, 0.3], [0.2, 0.8, 0.5])}
+    res = sim.run(0.3, table, log_every=3)
+    ref = sim.run_python_reference(0.3, table, log_every=3)
+    assert np.array_equal(res.data, ref.data)
+    # the run cut into calls of the compiled loop (a progress bar) is the same run
+    chunked = sim.run(0.3, table, log_every=3, progress=True)
+    assert np.array_equal(chunked.data, res.data)
+
+
+def test_the_c_backend_keeps_the_api(tmp_path, monkeypatch):
+    monkeypatch.setenv("EMR_CACHE_DIR", str(tmp_path))
+    emr.clear_caches()  # the libraries loaded by the tests before
+    g = _rlc()
+    sim = g.compile(dt=1e-4, method="euler", backend="c")
+    assert not sim.cache_hit
+    emr.clear_caches()
+    again = _rlc().compile(dt=1e-4, method="euler", backend="c")
+    assert again.cache_hit  # from the disk, in a process that had not loaded it
+    assert list((tmp_path / "c").glob("emr_c_*.so"))
+    res = sim.run(0.02, log_every=10)
+    assert res.final("C.u") == pytest.approx(sim.run_python_reference(0.02, log_every=10).final("C.u"), abs=0)
+    # other parameter values: the same library, other numbers
+    other = sim.with_params({"load.resistance": 4.0}).run(0.02, log_every=10)
+    assert other.final("C.u") != res.final("C.u")
+    assert other.final("C.u") == sim.with_params({"load.resistance": 4.0}).run_python_reference(
+        0.02, log_every=10).final("C.u")
+
+
+def test_a_non_finite_state_stops_the_c_run_naming_it():
+    g = emr.Graph("unstable-c")
+    g.chain(VoltageSource("bat", voltage=10.0), Inductor("L", inductance=1e-6, resistance=0.0),
+            Capacitor("C", capacitance=1e-6), ResistiveLoad("load", resistance=1e-3))
+    with pytest.warns(emr.stability.StepWarning):
+        sim = g.compile(dt=1e-3, method="euler", backend="c", cache=False)
+    with pytest.raises(SimulationError) as err:
+        sim.run(5.0)
+    assert err.value.variable in ("L.i", "C.u")
+    assert err.value.result.data.shape[0] > 0
+
+
+def _agree(name: str, control: bool, t_end: float, method: str | None = None, tol: float = 1e-9):
+    g, inputs = _model(name, control)
+    dt = float(g.meta.get("dt", 1e-4))
+    method = method or g.meta.get("method", "rk4")
+    res_c = g.compile(dt=dt, method=method, backend="c").run(t_end, inputs)
+    res_n = g.compile(dt=dt, method=method).run(t_end, inputs)
+    dev = _max_rel_dev(res_c.data, res_n.data)
+    assert dev <= tol, f"{name}: max relative deviation {dev:.3g}"
+    return dev
+
+
+def test_c_agrees_with_numba_on_the_ev_demo():
+    assert _agree("ev-demo", False, 0.5) == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [m for m in MODELS if m != "ev-demo"])
+def test_c_agrees_with_numba_on_every_registered_model(name):
+    _agree(name, False, 1.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fchev", "truck", "truck-two-source", "dc-drive", "bev-pmsm", "wind-generator",
+                                  "hev-power-split"])
+def test_c_agrees_with_numba_on_the_closed_loops(name):
+    _agree(name, True, 2.0)
+
+
+@pytest.mark.slow
+def test_c_agrees_with_numba_on_the_closed_fchev_over_60_s():
+    _agree("fchev", True, 60.0)
