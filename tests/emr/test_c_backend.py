@@ -339,3 +339,25 @@ def test_c_agrees_with_numba_on_the_closed_loops(name):
 @pytest.mark.slow
 def test_c_agrees_with_numba_on_the_closed_fchev_over_60_s():
     _agree("fchev", True, 60.0)
+
+
+# --- relations of several outputs (emr.computes) ---------------------------------------------
+
+@pytest.mark.parametrize("which", ["drive", "phasor", "derived"])
+def test_relations_of_several_outputs_run_in_c_as_in_python(which):
+    from tests.emr import test_multi_output as multi
+    if which == "drive":
+        g, method, dt, t_end, inputs = multi.drive(), "rk4", 1e-4, 0.2, {"chop.m": 0.5}
+    elif which == "phasor":
+        g, method, dt, t_end, inputs = multi.phasor_graph(), "euler", 0.01, 2.0, {"ph.r": 2.0}
+    else:
+        g, method, dt, t_end, inputs = multi.derived().graph, "rk4", 1e-4, 0.2, {"cvt.m": 0.25}
+    sim = g.compile(dt=dt, method=method, backend="c", cache=False)
+    res = sim.run(t_end, inputs)
+    ref = sim.run_python_reference(t_end, inputs)
+    assert np.array_equal(res.data, ref.data)
+    # the call of several outputs is one C call writing them through pointers
+    prog = codegen.generate_program(sim.graph, sim.vg, method)
+    several = [s for fn in prog.functions for s in fn.body
+               if type(s).__name__ == "Assign" and len(s.targets) > 1 and s.value.function != "_segment"]
+    assert several or which == "phasor"
