@@ -514,3 +514,25 @@ def _program(sim):
 def _uuid(text: str) -> str:
     h = hashlib.sha256(text.encode()).hexdigest()
     return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}"
+
+
+def held_table(times, values, dt: float):
+    """The signal an importer applied, as an emr input table: ``values[i]`` over ``[times[i], times[i+1])``.
+
+    What a co-simulation master does with an input (set at each communication point,
+    held over the step) written as the table `emr.Simulation.run` reads, to run emr on
+    the same signal.  The steps sit half an internal step ``dt`` before each
+    communication point, so that no rounding of the step times crosses one.
+
+    >>> held_table([0.0, 0.1, 0.2], [1.0, 2.0], 0.01)
+    (array([0.   , 0.095, 0.095, 0.2  ]), array([1., 1., 2., 2.]))
+    """
+    import numpy as np
+
+    times = np.asarray(times, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if values.size != times.size - 1:
+        raise ExportError(f"held_table: {times.size} communication points need {times.size - 1} values "
+                          f"(one a step), got {values.size}")
+    br = times[1:-1] - dt / 2
+    return np.concatenate([[times[0]], np.repeat(br, 2), [times[-1]]]), np.repeat(values, 2)

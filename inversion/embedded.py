@@ -114,7 +114,6 @@ def control_part(graph, vg=None) -> ControlPart:
     return ControlPart(names, measurements, references, tuning, states, discretes, order)
 
 
-__all__ = ["ControlPart", "EmbeddedError", "control_part"]
 
 
 @dataclass
@@ -359,3 +358,88 @@ def export_control(control, directory, dt: float | None = None, name: str | None
     cp.write_text("\n".join(c), encoding="utf-8")
     return ControlExport(hp, cp, name, list(zip(mf, part.measurements)), list(zip(rf, part.references)),
                          [(f, drives.get(q, q), q) for f, q in zip(tf, part.tuning)], dt)
+
+
+#: The flags a target's compiler is strict with; the exported control compiles with them.
+STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
+
+DRIVER = """/* a host driver of {n}_control: rows of measurements then references (doubles) on
+   stdin, the tuning inputs of each step on stdout */
+#include <stdio.h>
+#include "{n}_control.h"
+int main(void) {{
+  {n}_state s; {n}_measurements m; {n}_references r; {n}_tuning_inputs u;
+  {n}_init(&s, &{n}_default_params);
+  while (fread(&m, sizeof m, 1, stdin) == 1 && fread(&r, sizeof r, 1, stdin) == 1) {{
+    {n}_step(&s, &m, &r, &u);
+    fwrite(&u, sizeof u, 1, stdout);
+  }}
+  return 0;
+}}
+"""
+
+
+def build_driver(ex: ControlExport, directory=None):
+    """Compile the exported control with a host driver (`DRIVER`), with the strict flags (`STRICT`).
+
+    The driver is how the control is tested off its target: `replay` feeds it a run.
+
+    Raises
+    ------
+    emr.CompileError
+        No C compiler (the message says what to install).
+    EmbeddedError
+        The compiler refused the files (its messages quoted).
+    """
+    import subprocess
+    from pathlib import Path
+
+    from emr.cbackend import compiler
+
+    out = Path(directory or Path(ex.source).parent)
+    drv = out / f"{ex.name}_driver.c"
+    drv.write_text(DRIVER.format(n=ex.name), encoding="utf-8")
+    exe = out / f"{ex.name}_driver"
+    cmd = [compiler(), *STRICT, "-O2", "-ffp-contract=off", str(ex.source), str(drv), "-o", str(exe), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise EmbeddedError(f"the C compiler refused {ex.source.name} ({' '.join(STRICT)}):\n{proc.stderr[:4000]}")
+    return exe
+
+
+def replay(ex: ControlExport, driver, res):
+    """The tuning inputs the exported control gives, step by step, for the measurements and
+    references a closed-loop run ``res`` logged (every step: ``log_every=1``).
+
+    Returns
+    -------
+    ndarray
+        One row per logged row of ``res``, one column per tuning input (``ex.tuning``).
+    """
+    import subprocess
+
+    import numpy as np
+
+    n = len(res.t)
+    cols = [res[q] for _, q in ex.measurements] or [np.zeros(n)]
+    cols += [res[q] for _, q in ex.references] or [np.zeros(n)]
+    feed = np.column_stack(cols).astype("<f8")
+    out = subprocess.run([str(driver)], input=feed.tobytes(), capture_output=True, check=True).stdout
+    return np.frombuffer(out, dtype="<f8").reshape(n, -1)
+
+
+def replay_deviation(ex: ControlExport, got, res) -> float:
+    """The largest ``|c - emr| / max(|emr|, 1)`` of the tuning inputs `replay` gave, against ``res``.
+
+    The last row is left out: a run's final row is evaluated without the update of the
+    sampled blocks due at that step, which the control, going on, makes.
+    """
+    import numpy as np
+
+    devs = [np.max(np.abs(got[:-1, k] - res[q][:-1]) / np.maximum(1.0, np.abs(res[q][:-1])))
+            for k, (_, _, q) in enumerate(ex.tuning)]
+    return float(max(devs))
+
+
+__all__ = ["DRIVER", "STRICT", "ControlExport", "ControlPart", "EmbeddedError", "build_driver", "control_part",
+           "export_control", "replay", "replay_deviation"]

@@ -10,14 +10,13 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-
 from fmpy import simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from emr.examples import ev_demo  # noqa: E402
-from emr.fmu import ExportError, export_fmu, identifier  # noqa: E402
+from emr.fmu import ExportError, export_fmu, held_table, identifier  # noqa: E402
 
 DT = 1e-3
 
@@ -182,11 +181,8 @@ def fchev(tmp_path_factory):
 
 
 def _held(times, values):
-    # the signal FMPy applied: values[i] over [times[i], times[i+1]), as an emr table whose
-    # steps sit half a step before each communication point (no rounding of t can cross them)
-    br = np.asarray(times[1:-1]) - FCHEV_DT / 2
-    t = np.concatenate([[times[0]], np.repeat(br, 2), [times[-1]]])
-    return t, np.repeat(np.asarray(values), 2)
+    # the signal FMPy applied: values[i] over [times[i], times[i+1])
+    return held_table(times, values, FCHEV_DT)
 
 
 def _wltc_signal(control):
