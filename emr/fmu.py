@@ -18,8 +18,10 @@ Co-simulation semantics.  ``fmi2DoStep`` runs the generated loop from the curren
 ``k`` to ``k + n``, where ``n = h / dt`` must be a whole number of the internal step
 ``dt`` (within 1e-9 of a step); any other communication step is refused with
 ``fmi2Error`` and a logged message, and so is a communication point that is not the
-FMU's current time.  Over a communication step the inputs hold the values last set
-(zero-order hold: the loop reads each input as a one-sample table).  After a step the
+FMU's current time.  Over a communication step an input holds the value last set
+(zero-order hold: the loop reads it as a one-sample table); an input never set follows
+its default table (the ``inputs`` of `export_fmu`, else its element's default: a
+closed loop's cycle, a start's ramp).  After a step the
 outputs are those of the evaluation at the step's end; after an input is set they are
 evaluated again with it (``_eval``), so an output that depends directly on an input
 follows it.  Every scalar parameter is ``tunable``: the loop reads the parameter tuples

@@ -242,3 +242,24 @@ def test_the_closed_fchev_fmu_with_inputs_set_between_steps_matches_every_output
                                                                  log_every=round(FCHEV_H / FCHEV_DT))
     worst = max(((_max_rel(got[:, j], res[o][:n + 1]), o) for j, o in enumerate(outs)))
     assert worst[0] <= 1e-9, worst
+
+
+def test_a_closed_loop_fmu_run_alone_follows_the_references_it_was_exported_with(tmp_path):
+    # the gallery's DC drive, closed by its derived control: no input set, the FMU follows
+    # control.inputs (the speed reference) and its start's ramps, as emr simulate --control does
+    import warnings
+
+    from emr.cli import load_model
+    from inversion import derive_control
+
+    control = derive_control(load_model("dc-drive"))
+    path = export_fmu(control.graph, tmp_path / "dc.fmu", dt=1e-4, method="euler", inputs=control.inputs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fr = simulate_fmu(str(path), stop_time=0.5, output_interval=1e-3)
+        res = control.graph.compile(dt=1e-4, method="euler", engine="python").run(0.5, control.inputs,
+                                                                                   log_every=10)
+    names = [n for n in fr.dtype.names if n in res.layout.states or n.startswith("E")]
+    assert len(names) >= 4
+    assert max(_max_rel(fr[n], res[n]) for n in names) <= 1e-9
+    assert abs(res["J.omega"][-1]) > 10.0  # the drive turned
