@@ -16,7 +16,7 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from emr.examples import ev_demo  # noqa: E402
-from emr.fmu import ExportError, export_fmu, held_table, identifier  # noqa: E402
+from emr.fmu import ExportError, export_fmu, held_table, identifier, platform_folder  # noqa: E402
 
 DT = 1e-3
 
@@ -156,8 +156,9 @@ def test_the_sources_build_on_another_platform(ev_fmu, tmp_path):
     with zipfile.ZipFile(ev_fmu) as zf:
         names = set(zf.namelist())
         zf.extractall(tmp_path)
+    folder, ext = platform_folder()
     assert {"modelDescription.xml", "sources/fmu.c", "sources/model.h", "sources/buildDescription.xml",
-            "sources/fmi2Functions.h", "binaries/linux64/ev_demo.so"} <= names
+            "sources/fmi2Functions.h", f"binaries/{folder}/ev_demo{ext}"} <= names
     out = tmp_path / "again.so"
     subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-std=c99",
                     str(tmp_path / "sources" / "fmu.c"), "-o", str(out), "-lm"], check=True)
