@@ -42,7 +42,7 @@ from numba.extending import register_jitable
 
 from .cache import LRU, fingerprint
 from .errors import SharedElementError
-from .jit import define_functions
+from .generated import define_functions
 from .ports import EFFORT, FLOW, IN, OUT, Port
 from .relations import OUTPUTS, is_multi, outputs_of, producers
 

@@ -3,59 +3,19 @@
 `build` runs the source of `emr.codegen.generate` as plain Python or binds it to numba
 dispatchers (relations inlined at numba IR level, the table look-up and the helpers
 called); `compile_loop` compiles them for the types of a run, from or into the
-persistent cache of `emr.cache`.  `define_functions` is the one place generated source
-is executed (the loop here, the derived control blocks of `inversion`): it registers
-the source with `linecache`, so that tracebacks and `inspect.getsource` show it.
+persistent cache of `emr.cache`.  The source is executed by `emr.generated.define_functions`
+(kept here by name too), which registers it with `linecache`, so that tracebacks and
+`inspect.getsource` show it.
 """
 from __future__ import annotations
 
-import hashlib
-import linecache
 import warnings
 
 import numpy as np
 
 from .cache import LRU
-from .errors import CompileError
+from .generated import define_functions, register_source
 from .inputs import segment
-
-
-def register_source(source: str, label: str) -> str:
-    """Register generated ``source`` with `linecache`; returns its file name.
-
-    The name is ``<label hash>`` (``<emr-loop fchev 1a2b3c4d>``), unique per source, so
-    that a traceback through the generated code shows its lines and `inspect.getsource`
-    finds them.
-    """
-    digest = hashlib.sha256(source.encode()).hexdigest()[:8]
-    filename = f"<{label} {digest}>"
-    # no modification time: linecache.checkcache keeps an entry without one
-    linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
-    return filename
-
-
-def define_functions(source: str, names, env: dict, label: str) -> dict:
-    """Execute generated ``source`` (``def`` statements) on top of ``env``; return ``names``.
-
-    The source is registered with `linecache` under ``label`` (see `register_source`).
-
-    Raises
-    ------
-    CompileError
-        The source does not parse (a name from the graph that is no identifier), or does
-        not define one of ``names``.
-    """
-    filename = register_source(source, label)
-    try:
-        code = compile(source, filename, "exec")
-    except SyntaxError as exc:
-        raise CompileError(f"generated source of '{label}' does not parse: {exc}\n{source}") from None
-    ns = dict(env)
-    exec(code, ns)  # noqa: S102 - the source is generated here from the element declarations
-    missing = [n for n in names if n not in ns]
-    if missing:
-        raise CompileError(f"generated source of '{label}' defines no {', '.join(map(repr, missing))}")
-    return {n: ns[n] for n in names}
 
 
 #: The functions of a loop module (``_eval_step`` is ``_eval`` under its own name).

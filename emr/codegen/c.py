@@ -452,7 +452,11 @@ class _Emitter:
             w.line(f"/*   {p.name.ljust(width)}  {_comment(p.doc)} */")
         with w.block(self.signature(fn) + " {", close="}"):
             if any(p.name == "params" for p in fn.params):
-                w.line(f"const {self.prefix}_params *P = (const {self.prefix}_params *)params;")
+                # a local copy: no store to x, v, dx or log can change it, so that the
+                # compiler keeps the parameters in registers across the steps (numba
+                # passes them by value)
+                w.line(f"const {self.prefix}_params P_local = *(const {self.prefix}_params *)params;")
+                w.line(f"const {self.prefix}_params *P = &P_local;")
             for name, t in env.items():
                 if isinstance(t, tuple):
                     w.line(f"const {self.structs[t[1]].cname} *{name};")

@@ -211,6 +211,9 @@ static inline int64_t emr_ipowi(int64_t a, int64_t b) {
   while (b != 0) { if (b & 1) r *= a; b >>= 1; a *= a; }
   return r;
 }
+/* x ** 0.5 and x ** 2.0 as LLVM rewrites numba's pow: fabs(sqrt(x)) but +inf at -inf; x * x */
+static inline double emr_sqrt_pow(double x) { return x == -HUGE_VAL ? HUGE_VAL : fabs(sqrt(x)); }
+static inline double emr_square(double x) { return x * x; }
 /* numpy.sign of a float */
 static inline double emr_sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : (x == 0.0 ? 0.0 : x)); }
 /* numpy.interp of one number on a table of n increasing abscissae (held at the ends) */
@@ -478,15 +481,18 @@ class _Function:
         self.tmp, self.extra = 0, {}
         lines = self.block(body)
         args = [self.c_param(n, t) for n, t in self.argtypes.items()]
+        # a relation is inlined into the one evaluation, as numba inlines it; the helpers
+        # it calls are left to the compiler (numba calls them)
+        storage = "static inline" if self.as_double else "static"
         if isinstance(result, Results):
             for k, t in enumerate(result.items):
                 if not isinstance(t, Scalar):
                     self.refuse(self.node, f"result {k} of '{self.fn.__qualname__}' is a {describe(t)}: "
                                 "results are numbers")
                 args.append(f"{t.c} *out{k}")
-            head = f"static void {self.cname}({', '.join(args) or 'void'})"
+            head = f"{storage} void {self.cname}({', '.join(args) or 'void'})"
         elif isinstance(result, Scalar):
-            head = f"static {result.c} {self.cname}({', '.join(args) or 'void'})"
+            head = f"{storage} {result.c} {self.cname}({', '.join(args) or 'void'})"
         else:
             self.refuse(self.node, f"'{self.fn.__qualname__}' returns a {describe(result)}: results are numbers")
         decls = []
@@ -878,7 +884,20 @@ class _Function:
                 # an integer exponent: numba's chain of multiplications (emr_powi is it,
                 # unrolled by the C compiler for a constant exponent)
                 return f"emr_powi({self.cast(a, ta, FLOAT)}, {self.cast(b, tb, INT)})", FLOAT
-            return f"pow({self.cast(a, ta, FLOAT)}, {b})", FLOAT
+            x = self.cast(a, ta, FLOAT)
+            if isinstance(node.right, ast.Constant) and node.right.value in (0.5, 1.0, 2.0, -1.0):
+                # what LLVM makes of numba's llvm.pow with these constant exponents
+                # (without fast-math): exact rewrites, sqrt correctly rounded where pow
+                # need not be
+                e = node.right.value
+                if e == 0.5:
+                    return f"emr_sqrt_pow({x})", FLOAT
+                if e == 1.0:
+                    return x, FLOAT
+                if e == 2.0:
+                    return f"emr_square({x})", FLOAT
+                return f"(1.0 / {x})", FLOAT
+            return f"pow({x}, {b})", FLOAT
         self.refuse(node, f"the operator '{type(op).__name__}' is outside the C subset")
 
     # --- names, values and calls ----------------------------------------------------

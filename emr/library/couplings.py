@@ -6,7 +6,7 @@ from pydantic import Field
 from ..cache import LRU
 from ..domains import DOMAINS, ELECTRICAL, ROTATION, TRANSLATION
 from ..elements import MonoCoupling
-from ..jit import define_functions
+from ..generated import define_functions
 from ..params import Params
 from ..ports import EFFORT, FLOW, IN, OUT, Port
 

@@ -312,7 +312,12 @@ def _agree(name: str, control: bool, t_end: float, method: str | None = None, to
     g, inputs = _model(name, control)
     dt = float(g.meta.get("dt", 1e-4))
     method = method or g.meta.get("method", "rk4")
-    res_c = g.compile(dt=dt, method=method, backend="c").run(t_end, inputs)
+    sim_c = g.compile(dt=dt, method=method, backend="c")
+    for q in sim_c.inputs:
+        # a closed loop without a cycle of its own (the trucks'): a gentle acceleration
+        if q not in inputs and q.startswith("ref.") and q.endswith(".v"):
+            inputs[q] = ([0.0, t_end], [0.0, 1.0 * t_end])
+    res_c = sim_c.run(t_end, inputs)
     res_n = g.compile(dt=dt, method=method).run(t_end, inputs)
     dev = _max_rel_dev(res_c.data, res_n.data)
     assert dev <= tol, f"{name}: max relative deviation {dev:.3g}"
@@ -361,3 +366,26 @@ def test_relations_of_several_outputs_run_in_c_as_in_python(which):
     several = [s for fn in prog.functions for s in fn.body
                if type(s).__name__ == "Assign" and len(s.targets) > 1 and s.value.function != "_segment"]
     assert several or which == "phasor"
+
+
+def test_adaptive_methods_call_the_c_evaluation():
+    g = _rlc()
+    a = g.compile(method="RK45", backend="c", cache=False).run(0.02)
+    b = g.compile(method="RK45", engine="numba", cache=False).run(0.02)
+    assert np.array_equal(a.data, b.data)
+
+
+def test_tables_of_another_length_emit_the_unit_again():
+    from emr.library import Battery
+    g = emr.Graph("battery-c")
+    g.chain(Battery("bat", capacity_ah=1.0, nominal_voltage=12.0, soc_points=(0.0, 1.0), ocv=(11.0, 13.0),
+                    resistance=0.05, initial_soc=0.5),
+            Inductor("L", inductance=1e-3, resistance=0.05), Capacitor("C", capacitance=1e-3),
+            ResistiveLoad("load", resistance=2.0))
+    sim = g.compile(dt=1e-4, method="euler", backend="c", cache=False)
+    other = sim.with_params({"bat.soc_points": (0.0, 0.5, 1.0), "bat.ocv": (10.0, 12.5, 13.0),
+                             "bat.resistance": (0.05, 0.05, 0.05)})
+    assert other._ns["_unit"].n_params == sim._ns["_unit"].n_params + 3
+    res = other.run(0.01)
+    assert np.array_equal(res.data, other.run_python_reference(0.01).data)
+    assert res.final("bat.E") == pytest.approx(12.5, abs=1e-3)
