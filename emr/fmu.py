@@ -445,10 +445,10 @@ def export_fmu(graph, path, dt: float | None = None, method: str | None = None, 
     path : str or Path
         The archive to write.
     dt : float, optional
-        The internal fixed step [s] (``graph.meta["dt"]``, else 1e-4).
+        The internal fixed step [s] (``graph.meta["dt"]``, else 1e-4, as ``emr simulate``).
     method : str, optional
         ``"euler"``, ``"rk4"`` or ``"linear-implicit-euler"`` (``graph.meta["method"]``,
-        else Euler).
+        else RK4, as ``emr simulate``).
     inputs : dict, optional
         The inputs' values until the importer sets them: constants or ``(times, values)``
         tables (a closed loop's cycle, ``control.inputs``); an input not given follows its
@@ -467,8 +467,11 @@ def export_fmu(graph, path, dt: float | None = None, method: str | None = None, 
     from .codegen import c as cemit
     from .simulation import FIXED
 
-    dt = float(dt if dt is not None else graph.meta.get("dt", 1e-4))
-    method = method or graph.meta.get("method", "euler")
+    from .cli import SIMULATE_DEFAULTS
+
+    # as emr simulate chooses them: the arguments, else the model's meta, else its defaults
+    dt = float(dt if dt is not None else graph.meta.get("dt", SIMULATE_DEFAULTS["dt"]))
+    method = method or graph.meta.get("method", SIMULATE_DEFAULTS["method"])
     if method not in FIXED:
         raise ExportError(f"graph '{graph.name}': an FMU steps with a fixed-step method ({', '.join(FIXED)}), "
                           f"not {method!r}")

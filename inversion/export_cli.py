@@ -30,7 +30,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--control", action="store_true",
                    help="export the closed loop: the plant with the control derived from the model's meta")
     p.add_argument("--dt", type=float, default=None, help="the internal fixed step [s] (model's meta, else 1e-4)")
-    p.add_argument("--method", default=None, help="euler, rk4 or linear-implicit-euler (model's meta, else euler)")
+    p.add_argument("--method", default=None, help="euler, rk4 or linear-implicit-euler (model's meta, else rk4, as emr simulate)")
     p.add_argument("--no-binary", action="store_true", help="sources only: do not build this platform's binary")
     p.add_argument("-o", "--output", required=True, metavar="FILE.fmu", help="the FMU to write")
     p = sub.add_parser("c", help="the derived control alone as NAME_control.h / NAME_control.c",
@@ -43,12 +43,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="directory to write the two files into")
 
 
-def _meta_step(graph, dt, method):
-    dt = float(dt if dt is not None else graph.meta.get("dt", 1e-4))
-    method = method if method is not None else graph.meta.get("method", "euler")
-    return dt, method
-
-
 def run(args: argparse.Namespace) -> int:
     """Load the model, derive its control if asked, write the export; 0 on success."""
     from emr.cli import load_model
@@ -59,20 +53,19 @@ def run(args: argparse.Namespace) -> int:
     if args.format == "fmu":
         from emr.fmu import export_fmu
 
-        dt, method = _meta_step(graph, args.dt, args.method)
         inputs = None
         if args.control:
             control = derive_control(graph)
             graph, inputs = control.graph, control.inputs
-        path = export_fmu(graph, args.output, dt=dt, method=method, inputs=inputs, binary=not args.no_binary)
+        path = export_fmu(graph, args.output, dt=args.dt, method=args.method, inputs=inputs,
+                          binary=not args.no_binary)
         print(f"wrote {path}")
         return 0
     if args.format == "c":
         from .embedded import export_control
 
-        dt, _ = _meta_step(graph, args.dt, None)
         control = derive_control(graph)
-        ex = export_control(control, args.output, dt=dt, name=args.name)
+        ex = export_control(control, args.output, dt=args.dt, name=args.name)
         print(f"wrote {ex.header} and {ex.source}: {len(ex.measurements)} measurements, "
               f"{len(ex.references)} references, tuning inputs {', '.join(p for _, p, _ in ex.tuning)}; "
               f"{ex.name}_step every {ex.dt:g} s")
