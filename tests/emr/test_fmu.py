@@ -44,7 +44,7 @@ def test_the_fmu_is_valid_for_fmpy(ev_fmu):
     assert validate_fmu(str(ev_fmu)) == []
     md = fmpy.read_model_description(str(ev_fmu))
     assert md.coSimulation.modelIdentifier == identifier("ev-demo") == "ev_demo"
-    assert md.defaultExperiment.stepSize == str(DT) or float(md.defaultExperiment.stepSize) == DT
+    assert float(md.defaultExperiment.stepSize) == DT
     var = {v.name: v for v in md.modelVariables}
     assert var["chop.m"].causality == "input"
     assert var["chassis.v"].causality == "output" and var["chassis.v"].unit == "m/s"
