@@ -74,6 +74,11 @@ def loops_folder() -> Path:
     return folder() / "loops"
 
 
+def c_folder() -> Path:
+    """Where the C backend's compiled libraries are kept (`emr.cbackend`)."""
+    return folder() / "c"
+
+
 def enabled(option: bool | None = None) -> bool:
     """Whether compiled loops go to disk: ``option`` if given, else ``$EMR_CACHE`` (default on)."""
     if option is not None:
@@ -539,6 +544,8 @@ def info() -> dict[str, Any]:
     root = folder()
     loops = loops_folder()
     entries = sorted(loops.glob(f"{_PREFIX}*.py")) if loops.is_dir() else []
+    libs = c_folder()
+    entries += sorted(libs.glob("emr_c_*.so")) if libs.is_dir() else []
     size = sum(p.stat().st_size for p in root.rglob("*") if p.is_file()) if root.is_dir() else 0
     return {"folder": str(root), "entries": len(entries), "bytes": size, "enabled": enabled()}
 
@@ -546,15 +553,16 @@ def info() -> dict[str, Any]:
 def clear() -> int:
     """Remove every entry; returns how many there were."""
     n = info()["entries"]
-    loops = loops_folder()
-    if loops.is_dir():
-        shutil.rmtree(loops, ignore_errors=True)
+    for sub in (loops_folder(), c_folder()):
+        if sub.is_dir():
+            shutil.rmtree(sub, ignore_errors=True)
     return n
 
 
 __all__ = [
     "LRU",
     "CacheWarning",
+    "c_folder",
     "clear",
     "clear_memory",
     "enabled",

@@ -77,9 +77,9 @@ def key(source: str, cc: str, flags=CFLAGS) -> str:
 
 
 def library_folder() -> Path:
-    """Where the compiled libraries are kept (``c`` in the cache folder)."""
-    from .cache import folder
-    return folder() / "c"
+    """Where the compiled libraries are kept (`emr.cache.c_folder`: ``c`` in the cache folder)."""
+    from .cache import c_folder
+    return c_folder()
 
 
 def compile_unit(unit: CUnit, *, cache: bool | None = None, label: str = "graph") -> tuple[ctypes.CDLL, bool, str]:

@@ -12,7 +12,9 @@ Three parts, one job each:
   (``_loop``: Euler, RK4 or ``"linear-implicit-euler"``, logging and the row at the
   end time included, so that compiled, it runs without returning to Python);
 * `emr.codegen.python` — the emitter that writes the program as Python source, through
-  the line and block builder of `emr.codegen.writer`.
+  the line and block builder of `emr.codegen.writer`; `emr.codegen.c` writes the same
+  program as one C99 translation unit, the relations translated from their Python source
+  by `emr.codegen.ctranslate` (compiled and loaded by `emr.cbackend`).
 
 `generate` runs the three.  The same source runs as plain Python (the reference loop of
 the benchmarks and the tests) or compiled by numba (`emr.jit`); the element relations
