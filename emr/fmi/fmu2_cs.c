@@ -19,6 +19,10 @@
 #include "fmi2Functions.h"
 #include "model.h"
 
+/* the sizes as variables: a loop up to a size of 0 is no comparison with a constant 0
+   (-Wtype-limits) */
+static const size_t N_X = EMR_NX, N_V = EMR_NV, N_I = EMR_NI, N_B = EMR_NB, N_P = EMR_NP, N_TAB = EMR_NTAB;
+
 typedef enum { ST_INSTANTIATED, ST_INIT, ST_STEP, ST_TERMINATED, ST_ERROR } Phase;
 
 typedef struct {
@@ -69,7 +73,7 @@ static int locate(fmi2ValueReference vr, size_t *index) {
     if (vr < (fmi2ValueReference)(EMR_NT + EMR_NV)) { *index = vr - EMR_NT; return 1; }
     {
         size_t p;
-        for (p = 0; p < (size_t)EMR_NP; ++p)
+        for (p = 0; p < N_P; ++p)
             if (EMR_PARAM_VR[p] == vr) { *index = p; return 2; }
     }
     return -1;
@@ -77,7 +81,7 @@ static int locate(fmi2ValueReference vr, size_t *index) {
 
 static void load_params(Instance *c) {
     size_t p;
-    for (p = 0; p < (size_t)EMR_NP; ++p) EMR_SET_PARAM(&c->params, p, c->pvalues[p]);
+    for (p = 0; p < N_P; ++p) EMR_SET_PARAM(&c->params, p, c->pvalues[p]);
 }
 
 static void start(Instance *c) {
@@ -86,23 +90,23 @@ static void start(Instance *c) {
     memset(c->v, 0, sizeof c->v);
     memset(c->dx, 0, sizeof c->dx);
     memset(c->work, 0, sizeof c->work);
-    for (i = 0; i < (size_t)EMR_NX; ++i) c->x[i] = EMR_X0[i];
-    for (i = 0; i < (size_t)EMR_NV; ++i) c->v[i] = EMR_V0[i];
+    for (i = 0; i < N_X; ++i) c->x[i] = EMR_X0[i];
+    for (i = 0; i < N_V; ++i) c->v[i] = EMR_V0[i];
     /* every input follows its default table (a constant: one sample) until it is set */
-    for (i = 0; i < (size_t)EMR_NTAB; ++i) {
+    for (i = 0; i < N_TAB; ++i) {
         c->input_times[i] = EMR_TABLE_T[i];
         c->input_values[i] = EMR_TABLE_V[i];
     }
-    for (i = 0; i < (size_t)EMR_NI; ++i) {
+    for (i = 0; i < N_I; ++i) {
         c->input_offsets[i] = EMR_TABLE_OFF[i];
         c->input_counts[i] = EMR_TABLE_CNT[i];
         c->input_cursors[i] = 0;
         c->v[EMR_INPUT_V[i]] = EMR_INPUT_START[i];
     }
-    for (i = 0; i < (size_t)EMR_NB; ++i) { c->sample_steps[i] = EMR_SAMPLE_STEPS[i]; c->due[i] = 0; }
+    for (i = 0; i < N_B; ++i) { c->sample_steps[i] = EMR_SAMPLE_STEPS[i]; c->due[i] = 0; }
     if (EMR_NB == 0) { c->sample_steps[0] = 1; c->due[0] = 0; }
     EMR_PARAMS_DEFAULT(&c->params);
-    for (i = 0; i < (size_t)EMR_NP; ++i) c->pvalues[i] = EMR_PARAM_START[i];
+    for (i = 0; i < N_P; ++i) c->pvalues[i] = EMR_PARAM_START[i];
     c->k = 0;
     c->t0 = 0.0;
     c->stale = 1;
@@ -193,7 +197,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
         return fmi2Error;
     }
     /* the parameters that set an initial state (an inductor's initial current) */
-    for (p = 0; p < (size_t)EMR_NP; ++p)
+    for (p = 0; p < N_P; ++p)
         if (EMR_PARAM_STATE[p] >= 0) c->x[EMR_PARAM_STATE[p]] = c->pvalues[p];
     c->phase = ST_STEP;
     c->stale = 1;
@@ -237,7 +241,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         int where = locate(vr[i], &at);
         int input = -1;
         if (where == 1)
-            for (j = 0; j < (size_t)EMR_NI; ++j)
+            for (j = 0; j < N_I; ++j)
                 if ((size_t)EMR_INPUT_V[j] == at) input = (int)j;
         if (where == 1 && input >= 0) {
             /* from now on the input is the value set: a table of one sample */
@@ -288,10 +292,10 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     c->stale = 0;
     if (status) {
         size_t i;
-        for (i = 0; i < (size_t)EMR_NX; ++i)
+        for (i = 0; i < N_X; ++i)
             if (!isfinite(c->x[i])) break;
         say(c, fmi2Error, "error", "the state %s is not finite at t = %.17g s",
-            i < (size_t)EMR_NX ? EMR_STATE_NAMES[i] : "(none)", c->t0 + (double)k_out * EMR_DT);
+            i < N_X ? EMR_STATE_NAMES[i] : "(none)", c->t0 + (double)k_out * EMR_DT);
         c->phase = ST_ERROR;
         return fmi2Error;
     }

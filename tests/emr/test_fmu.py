@@ -160,8 +160,9 @@ def test_the_sources_build_on_another_platform(ev_fmu, tmp_path):
     assert {"modelDescription.xml", "sources/fmu.c", "sources/model.h", "sources/buildDescription.xml",
             "sources/fmi2Functions.h", f"binaries/{folder}/ev_demo{ext}"} <= names
     out = tmp_path / "again.so"
-    subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-std=c99",
-                    str(tmp_path / "sources" / "fmu.c"), "-o", str(out), "-lm"], check=True)
+    # the build another platform makes, from the sources alone, with the strict flags of a target
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-shared", "-fPIC", "-O2",
+                    "-ffp-contract=off", str(tmp_path / "sources" / "fmu.c"), "-o", str(out), "-lm"], check=True)
     assert out.stat().st_size > 0
 
 
