@@ -6,8 +6,8 @@ that runs the command in its own process, `emr.clear_caches`).
 
 Registered as the ``cache`` command of the ``emr.commands`` entry-point group.
 
-Example
--------
+Examples
+--------
 >>> import argparse
 >>> parser = argparse.ArgumentParser(prog="emr cache")
 >>> configure(parser)

@@ -31,8 +31,8 @@ Relations must be pure and numba-compilable (scalar arithmetic, ``math``, ``nump
 scalar functions, ``np.interp`` on tables held in ``p``).  The argument names are the
 edges of the variable graph, so checking, compiling, inverting and drawing all read them.
 
-Example
--------
+Examples
+--------
 >>> from pydantic import Field
 >>> from emr import Accumulation, Params, Port, Var, ELECTRICAL, IN, OUT, FLOW
 >>> class MyInductor(Accumulation):

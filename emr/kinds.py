@@ -10,8 +10,8 @@ label, a shape name, colours, a size), so that the layer defining a kind does no
 import the layer that draws it.  `diagrams` reads it; a kind not registered is drawn
 with the generic control pictogram, with a warning naming it.
 
-Example
--------
+Examples
+--------
 >>> kind = register_control_kind("doc-observer", "observer", fill="#C8F0C8")
 >>> control_kind("doc-observer").shape, control_kind("no-such-kind") is None
 ('parallelogram', True)

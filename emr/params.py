@@ -8,8 +8,8 @@ that would only show as NaN in a run) unless its field allows infinities with
 At compile time a parameter set becomes a named tuple of floats (and tuples of floats
 for tables) that the generated numba code reads.
 
-Example
--------
+Examples
+--------
 >>> from pydantic import Field
 >>> class Limits(Params):
 ...     gain: float = Field(1.0, description="gain [-]")

@@ -7,8 +7,8 @@ and adds its block here — the `inversion.control.Block` describing it, the
 offered to the variables upstream.  The attributes are declared, and the rules change
 them only through the methods below or by adding to the mappings.
 
-Example
--------
+Examples
+--------
 >>> from emr.examples import ev_demo
 >>> asm = Assembly.for_graph(ev_demo())
 >>> asm.unique("ref"), asm.unique("ref"), asm.unique("chop")

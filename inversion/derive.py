@@ -40,8 +40,8 @@ drive the speed through the machine; see `inversion.paths.assign_paths`).  A sli
 needs the rate of its reference; `derive_control` says where it comes from (derived
 from a sampled reference, or a filtered differentiator of the reference).
 
-Example
--------
+Examples
+--------
 >>> from inversion.examples import ev_two_source
 >>> control = derive_control(ev_two_source())        # objectives, tuning, strategy from meta
 >>> control.block("dist_bus").gains

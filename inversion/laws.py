@@ -20,8 +20,8 @@ Every law sees the error :math:`e = x_{ref} - x` (the paper writes :math:`e_1 = 
 back-calculation: the integral state is driven back by :math:`(q_{sat} - q)/T_t`, where
 :math:`q_{sat}` is the correction that the saturated :math:`a_{ref}` really produces.
 
-Example
--------
+Examples
+--------
 >>> pi = PI().tune(c=2e-3, t_settle=0.1)     # an inductor of 2 mH, 0.1 s
 >>> round(pi.settling_time(2e-3), 3)
 0.1

@@ -7,8 +7,8 @@ step a function of the request and the variable graph returning its value, and
 returns them together as one frozen `inversion.resolve.Derivation`.  A wrong name
 is refused with a message naming it and, where it helps, what the graph offers.
 
-Example
--------
+Examples
+--------
 >>> from emr.examples import ev_demo
 >>> d = resolve(ev_demo(), objectives={"chassis.v": 15.0}, tuning=["chop.m"])
 >>> d.tunings, str(d.paths[0])

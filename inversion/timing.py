@@ -16,8 +16,8 @@ objective no loop loads settles in `DEFAULT_RESPONSE`.  A time
 given in ``response_time`` is kept, with a `LoopSeparationWarning` when it breaks that
 order.
 
-Example
--------
+Examples
+--------
 >>> from emr.examples import ev_demo
 >>> from inversion.resolve import resolve
 >>> d = resolve(ev_demo(), objectives={"chassis.v": 15.0}, tuning=["chop.m"])

@@ -29,8 +29,8 @@ given to ``derive_control(..., rules=[Rule("gear-pair", is_gear_pair, gear_pair)
 tried before the library's; registered by name (`register_rule`), it saves with the
 control and loads again (docs/inversion.md, "Adding a rule").
 
-Example
--------
+Examples
+--------
 >>> from emr.examples import ev_demo
 >>> from inversion.resolve import Derivation
 >>> g = ev_demo()

@@ -13,8 +13,8 @@ block's source uses for it:
   variable not measured (``measured={q: False}``) that a block estimates (an observer
   added by a rule, `inversion.assembly.Assembly.estimates`) is read there.
 
-Example
--------
+Examples
+--------
 >>> from emr.examples import ev_demo
 >>> from inversion.resolve import Derivation
 >>> d = Derivation(ev_demo(), measured={"road.F": 250.0})

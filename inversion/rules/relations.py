@@ -4,8 +4,8 @@ Small functions shared by every rule: the arguments of a relation as ``(local, c
 variable)`` pairs, the group of a coupling that several path variables belong to, the
 source text of a call, the arguments of a declared inverse, and a state's initial value.
 
-Example
--------
+Examples
+--------
 >>> from emr.examples import ev_demo
 >>> g = ev_demo()
 >>> vg = g.variables()

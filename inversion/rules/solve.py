@@ -6,8 +6,8 @@ block (so that it runs in the compiled loop), started from the previous output o
 the solution scipy finds at a nominal point (`inversion.numeric`).  Either way a
 `NumericInversionWarning` says that the element declares no ``inv__<out>__<arg>``.
 
-Example
--------
+Examples
+--------
 >>> import warnings
 >>> from emr.examples import ev_demo
 >>> from inversion.blockspec import BlockSpec
