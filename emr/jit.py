@@ -107,9 +107,15 @@ def build(source: str, relations: dict, compiled: bool, *, name: str = "graph", 
         of the cache key, so that an entry's index only names types a process that
         compiles the same key has made.
 
-    Returns the namespace holding ``_eval`` (``_eval_call`` is the same function, for
-    the adaptive solvers), ``_eval_step`` (``_eval`` as the loop calls it on a sampled
-    step, compiled without the Python wrapper), ``_update`` and ``_loop``.
+    Returns
+    -------
+    dict
+        The namespace holding ``_eval`` (``_eval_call`` is the same function, for the
+        adaptive solvers), ``_eval_step`` (``_eval`` as the loop calls it on a sampled
+        step, compiled without the Python wrapper), ``_update`` and ``_loop``.
+
+    Notes
+    -----
     Parameters are arguments of the loop, not constants of the source: a graph compiled
     again with other parameter values (a sweep, a merged element) has the same source and
     relations, and reuses the compiled functions.
@@ -197,9 +203,12 @@ def compile_loop(ns: dict, calls: dict[str, tuple]) -> bool:
         ``{function name: arguments}``: each function is compiled for the numba types of
         its arguments, without being called.
 
-    Returns whether every function came from the persistent cache.  A damaged entry
-    (files that do not load) is removed and compiled again, with a `emr.cache.CacheWarning`.
-    numba's own errors (a relation it cannot type) propagate.
+    Returns
+    -------
+    bool
+        Whether every function came from the persistent cache.  A damaged entry (files
+        that do not load) is removed and compiled again, with a `emr.cache.CacheWarning`;
+        numba's own errors (a relation it cannot type) propagate.
     """
     import numba
     from numba.core.errors import NumbaError
