@@ -43,8 +43,8 @@ the drive's armature-voltage reference ``drive.u_ref``); the control is derived 
 Sign conventions: every source current is positive when the source discharges
 (battery and supercapacitor models state how this maps onto eq. 12–20).
 
-Parameters
-----------
+.. rubric:: Parameters
+
 Where each number comes from ("paper" = Table 1 or the equations of the paper):
 
 =========================  ==============  =========  ===========================================

@@ -3,8 +3,8 @@
 The stack is the green source of Fig. 7: it imposes its voltage :math:`u_f` on the
 link to the boost converter's inductor and receives the current :math:`i_f`.
 
-Electrochemical sub-model (eq. 1, 5–8)
---------------------------------------
+.. rubric:: Electrochemical sub-model (eq. 1, 5–8)
+
 .. math::
 
     E = E_{oc} - \\frac{N_c E_T \\ln(i_f / i_0)}{s T_d/3 + 1}, \\qquad
@@ -26,8 +26,8 @@ is the internal state ``eta`` (activation overvoltage):
 where eq. 1 holds) and, unlike the logarithm, is finite at :math:`i_f = 0`, so the
 stack can start from rest.
 
-Fluidic sub-model (eq. 9–10)
-----------------------------
+.. rubric:: Fluidic sub-model (eq. 9–10)
+
 .. math::
 
     P_{H_2} = (1 - U_{fH_2}) r_{H_2} P_f, \\quad P_{O_2} = (1 - U_{fO_2}) r_{O_2} P_a,
@@ -58,8 +58,8 @@ Eq. (4), the saturation pressure of water, is printed with wrong powers of ten
 assumption 2 of the paper (water only as vapour): the cathode relative humidity
 ``rh`` :math:`= P_{H_2O}/P_{sat}` is logged so that a run can show it stays below 1.
 
-Electric sub-model (eq. 11)
----------------------------
+.. rubric:: Electric sub-model (eq. 11)
+
 .. math:: u_f = E - R_i\\,i_f
 
 Hydrogen consumption follows Faraday's law, :math:`\\dot m_{H_2} = N_c M_{H_2}
