@@ -372,8 +372,10 @@ def cycle_demand(cycle, spec: TruckSpec | None = None, trailer_mass: float | Non
 
     Returns
     -------
-    t, p_req : ndarray
-        Times of the cycle samples [s] and bus demand [W].
+    t : ndarray
+        Times of the cycle samples [s].
+    p_req : ndarray
+        Bus demand at those times [W].
     """
     spec = spec or TruckSpec()
     m = spec.m_tractor + (spec.m_trailer_loaded if trailer_mass is None else trailer_mass)

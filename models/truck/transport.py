@@ -113,6 +113,14 @@ def motorway_leg(distance_km: float, profile: Profile) -> DrivingCycle:
 
 
 def leg_profile(route: Route, k: int, cycle: DrivingCycle | None) -> DrivingCycle:
+    """The speed profile of leg ``k`` of ``route``: a motorway leg (`motorway_leg`) or C-WTVC
+    repeated over its distance (`cwtvc_leg`).
+
+    Raises
+    ------
+    EMRError
+        The leg follows the C-WTVC and no cycle table was given.
+    """
     leg = route.legs[k]
     if leg.profile.kind == "motorway":
         return motorway_leg(leg.distance_km, leg.profile)
@@ -186,6 +194,9 @@ class LegRecord:
 
 @dataclass
 class Event:
+    """Something that happened to a tractor on the day: where, when, what, and whether it
+    left a demand uncovered."""
+
     tractor: str
     time_s: float
     node: str
