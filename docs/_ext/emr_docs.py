@@ -1,0 +1,266 @@
+"""Sphinx extension of the emr site: the pages computed from the code.
+
+At ``builder-inited`` it writes, beside the sources (ignored by git):
+
+* ``api/library_elements.rst`` — every element class of `emr.library`: its pictogram
+  (drawn by `diagrams.pictograms`), its docstring with the equations, its ports, its
+  variables, and its parameters with their units (the descriptions of its ``Params``);
+* ``gallery/<model>.md`` — one page per model registered in the ``emr.models`` entry-point
+  group (what ``emr models`` lists): its EMR diagram with the derived control, the
+  control's ``describe()``, and the figure of a short closed-loop run (`SHORT_RUN` seconds
+  at most, the model's own step and method; the compile cache makes later builds faster).
+
+A model that cannot be loaded, controlled or run fails the build with the model named:
+the gallery shows what the registered models do, never a page that silently lacks a run.
+"""
+from __future__ import annotations
+
+import importlib
+import inspect
+import re
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+#: longest closed-loop run of a gallery page [s]
+SHORT_RUN = {"ev-demo": 20.0, "fchev": 60.0, "truck": 30.0, "truck-two-source": 30.0, "bev-pmsm": 30.0, "hev-power-split": 30.0}
+DEFAULT_SHORT_RUN = 10.0
+#: ``derive_control`` options of a model whose ``meta`` declares no objective: the request of
+#: the notebook of examples/ (a speed ramp, the chopper ratio limited to [0, 1])
+CONTROL_OPTIONS = {"ev-demo": {"objectives": {"chassis.v": ((0.0, 2.0, 12.0, 20.0), (1.0, 1.0, 10.0, 10.0))},
+                               "tuning": ["chop.m"], "limits": {"chop.m": (0.0, 1.0)}}}
+#: models whose closed loop takes its speed reference at run time (``ref.v``): the start of
+#: WLTC class 3b, the cycle emr ships (the truck's C-WTVC table is not distributed)
+WLTC_REFERENCE = ("truck", "truck-two-source")
+#: run settings of a gallery page where the model's meta gives none fit for its closed loop
+RUN_SETTINGS = {"ev-demo": {"method": "euler", "t_end": 20.0}}
+#: how each pictogram is drawn in the library page [px]
+PICTO_W, PICTO_H = 120.0, 56.0
+
+
+# --- the element library -------------------------------------------------------------------
+
+def pictogram_svg(cls) -> str:
+    """The SVG of the pictogram of an element class, named after the class."""
+    from diagrams import pictograms
+    from diagrams.layout import Box
+    from diagrams.svg import Node
+
+    pad = 6.0
+    root = Node("svg", {"xmlns": "http://www.w3.org/2000/svg", "version": "1.1", "class": "emr-diagram",
+                        "width": PICTO_W + 2 * pad, "height": PICTO_H + 2 * pad,
+                        "viewBox": f"0 0 {PICTO_W + 2 * pad:g} {PICTO_H + 2 * pad:g}",
+                        "font-family": "Arial, Helvetica, sans-serif"})
+    p = SimpleNamespace(kind=cls.kind, element=SimpleNamespace(form="default"), name=cls.__name__, faulty=False)
+    root.add(pictograms.draw(p, Box(pad, pad, pad + PICTO_W, pad + PICTO_H)))
+    return root.to_string()
+
+
+def _rst_cell(text: str) -> str:
+    return " ".join(str(text).split()).replace("|", "\\|").replace("*", "\\*") or "—"
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    out = [".. list-table::", "   :header-rows: 1", ""]
+    for row in [header, *rows]:
+        out.append("   * - " + _rst_cell(row[0]))
+        out += [f"     - {_rst_cell(c)}" for c in row[1:]]
+    return out + [""]
+
+
+def _unit_of(description: str) -> str:
+    m = re.search(r"\[([^\]]+)\]\s*$", description or "")
+    return m.group(1) if m else "—"
+
+
+def element_section(name: str, cls) -> list[str]:
+    """The reStructuredText of one element class."""
+    out = [name, "-" * len(name), "", f".. currentmodule:: {cls.__module__}", ""]
+    out += [".. raw:: html", ""]
+    out += ["   " + line for line in pictogram_svg(cls).splitlines()] + [""]
+    out += [f".. autoclass:: {cls.__module__}.{cls.__qualname__}", "   :no-index:", ""]
+    out += [f"*Kind:* ``{cls.kind}``" + ("; its two ports may swap sides (``mirrored`` form)" if cls.mirror else ""),
+            ""]
+    if cls.ports:
+        out += [".. rubric:: Ports", ""]
+        out += _table(["port", "domain", "side", "imposes", "effort", "flow"],
+                      [[f"``{k}``", p.domain.name, p.side, p.imposes, f"``{p.effort}``", f"``{p.flow}``"]
+                       for k, p in cls.ports.items()])
+    elif cls.dynamic_ports:
+        out += ["Its ports depend on its parameters (``make_ports``).", ""]
+    for title, table in (("States", cls.states), ("Inputs", cls.inputs), ("Internal variables", cls.internals),
+                         ("Discrete states", cls.discrete)):
+        if table:
+            out += [f".. rubric:: {title}", ""]
+            out += _table(["variable", "unit", "meaning"],
+                          [[f"``{k}``", v.unit, v.description] for k, v in table.items()])
+    fields = cls.Params.model_fields
+    if fields:
+        out += [".. rubric:: Parameters", ""]
+        rows = []
+        for k, f in fields.items():
+            default = "required" if f.is_required() else repr(f.default)
+            rows.append([f"``{k}``", _unit_of(f.description or ""), f.description or "", f"``{default}``"])
+        out += _table(["parameter", "unit", "description", "default"], rows)
+    return out
+
+
+def write_library(path: Path) -> None:
+    """Write the page of every element class exported by `emr.library`."""
+    import emr.library as lib
+
+    lines = [".. This file is written by docs/_ext/emr_docs.py at each build: edit that instead.", "",
+             "Elements, one by one", "====================", "",
+             "Every element class of :mod:`emr.library`, with its pictogram, its equations, its ports, "
+             "its variables and its parameters (the unit is the one in brackets in the parameter's "
+             "description).", ""]
+    for name in lib.__all__:
+        lines += element_section(name, getattr(lib, name))
+    _write(path, "\n".join(lines) + "\n")
+
+
+# --- the gallery ------------------------------------------------------------------------------
+
+def registered_models() -> dict[str, object]:
+    """The ``emr.models`` entry points, by name (what ``emr models`` lists)."""
+    from emr.cli import MODELS_GROUP, registered
+
+    return dict(registered(MODELS_GROUP))
+
+
+def _control_options(name: str) -> dict:
+    if name in CONTROL_OPTIONS:
+        return dict(CONTROL_OPTIONS[name])
+    from diagrams.regenerate import TARGETS
+
+    for t in TARGETS:
+        if t.model == name and t.control:
+            return dict(t.options)
+    return {}
+
+
+def gallery_page(name: str, ep, out: Path) -> str:
+    """Derive, draw and run one registered model; write its figures into ``out``; return its page."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from diagrams import write_svg
+    from emr.cli import SIMULATE_DEFAULTS, load_model
+    from inversion import derive_control
+
+    module, _, func = ep.value.partition(":")
+    doc = inspect.getdoc(importlib.import_module(module)) or ""
+    summary = (inspect.getdoc(getattr(importlib.import_module(module), func)) or "").split("\n")[0]
+    plant = load_model(name)
+    control = derive_control(plant, **_control_options(name))
+    write_svg(plant, out / f"{name}-control.svg", control=control)
+    meta = plant.meta
+    run = {k: meta.get(k, d) for k, d in SIMULATE_DEFAULTS.items()}
+    t_end = min(float(RUN_SETTINGS.get(name, run)["t_end"]), SHORT_RUN.get(name, DEFAULT_SHORT_RUN))
+    run.update({k: v for k, v in RUN_SETTINGS.get(name, {}).items() if k != "t_end"})
+    # the closed loop's own inputs, as ``emr simulate --control`` takes them
+    inputs = {**control.graph.meta.get("inputs", {}), **control.inputs}
+    if name in WLTC_REFERENCE:
+        from models.cycles import wltc_class3b
+
+        cycle = wltc_class3b()
+        inputs["ref.v"] = (cycle.time_s, cycle.speed_ms)
+    t0 = time.perf_counter()
+    sim = control.graph.compile(dt=float(run["dt"]), method=run["method"])
+    res = sim.run(t_end, inputs, progress=False)
+    took = time.perf_counter() - t0
+    names = [n for n in control.objectives if n in res] + \
+        [n for n in control.objectives.values() if n in res]
+    fig = res.plot(*names) if names else res.plot()
+    fig.suptitle(f"{name}: {t_end:g} s of the closed loop ({run['method']}, dt = {float(run['dt']):g} s)")
+    fig.savefig(out / f"{name}-run.png", dpi=90, bbox_inches="tight")
+    plt.close(fig)
+    audit = res.energy_audit()
+    extra = "".join(f" --{k} {v}" for k, v in RUN_SETTINGS.get(name, {}).items() if k != "t_end")
+    lines = [f"# {name}", "", f"{summary} (`{ep.value}`, `emr models` lists it.)", ""]
+    if doc:
+        lines += ["```{admonition} The model's module", "", doc, "```", ""]
+    if name in CONTROL_OPTIONS:
+        lines += [f"Its `meta` declares no objective: the control is derived with "
+                  f"`derive_control(graph, **{CONTROL_OPTIONS[name]!r})`, the request of the notebook "
+                  f"of *Getting started*.", ""]
+    lines += ["## The EMR and its derived control", "",
+              f"`emr diagram {name} --control` draws it:", "",
+              f"```{{image}} {name}-control.svg", f":alt: EMR of {name} with its inversion-based control", "```", "",
+              "`inversion.derive_control(graph).describe()`:", "", "```text", control.describe(), "```", "",
+              "## A short run", "",
+              f"The closed loop, {t_end:g} s (`emr simulate {name} --control --t-end {t_end:g}{extra}`), compiled and run "
+              f"in {took:.1f} s at this build; energy balance error {audit.max_relative_error:.2e}."
+              + (" The speed reference is the start of WLTC class 3b (`models.cycles.wltc_class3b`): the "
+                 "truck's own cycle, C-WTVC, is a file the user gives." if name in WLTC_REFERENCE else ""), "",
+              f"```{{image}} {name}-run.png", f":alt: {name}: the objectives and their references", "```", ""]
+    return "\n".join(lines)
+
+
+def write_gallery(folder: Path, app=None) -> None:
+    """One page per registered model, and the gallery's index."""
+    folder.mkdir(parents=True, exist_ok=True)
+    models = registered_models()
+    for name, ep in models.items():
+        t0 = time.perf_counter()
+        try:
+            page = gallery_page(name, ep, folder)
+        except Exception as exc:
+            raise RuntimeError(f"gallery: model '{name}' ({ep.value}) could not be drawn, derived or run: "
+                               f"{type(exc).__name__}: {exc}") from exc
+        _write(folder / f"{name}.md", page)
+        _log().info(f"gallery: {name} in {time.perf_counter() - t0:.1f} s")
+    index = ["# Gallery", "",
+             "One page per model registered in the `emr.models` entry-point group (`emr models` lists "
+             "them): its EMR with the derived control, the control's description and a short run. "
+             "The pages are computed at each build.", "",
+             "```{toctree}", ":maxdepth: 1", "", *models, "```", ""]
+    _write(folder / "index.md", "\n".join(index))
+
+
+def _log():
+    # Sphinx's logger, imported here so that the page builders above run without Sphinx (tests)
+    from sphinx.util import logging
+
+    return logging.getLogger(__name__)
+
+
+def _write(path: Path, text: str) -> None:
+    # rewriting an unchanged page would make Sphinx read it again
+    if not path.exists() or path.read_text(encoding="utf-8") != text:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+
+
+def _generate(app) -> None:
+    src = Path(app.srcdir)
+    write_library(src / "api" / "library_elements.rst")
+    write_gallery(src / "gallery", app)
+
+
+#: what autodoc documents that must say what it is
+DOCUMENTED = ("module", "class", "exception", "function", "method", "property")
+
+
+def require_docstring(app, what, name, obj, options, lines) -> None:
+    """Warn (an error under ``-W``) on a public object of the reference without a docstring.
+
+    An override counts as documented by the docstring it inherits (as ``help()`` shows it),
+    which is why this is checked here, on what autodoc renders, rather than by numpydoc's
+    GL08 on the object's own ``__doc__``.
+    """
+    if what in DOCUMENTED and not name.rsplit(".", 1)[-1].startswith("_") and not any(ln.strip() for ln in lines):
+        _log().warning(f"{name}: public {what} without a docstring", type="emr", subtype="docstring")
+
+
+def setup(app):
+    """Register the page generation and the docstring check with Sphinx."""
+    app.connect("builder-inited", _generate)
+    app.connect("autodoc-process-docstring", require_docstring)
+    return {"version": "1", "parallel_read_safe": True}
+
+
+__all__ = ["pictogram_svg", "element_section", "write_library", "gallery_page", "write_gallery",
+           "require_docstring", "setup"]
