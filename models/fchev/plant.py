@@ -135,9 +135,10 @@ SMC boundary layer φ       0.05 m/s        assumed    replaces sign(s) (see `co
 PID derivative filter      0.05 s          assumed    derivative on the measured speed
 largest torque T_max       140 N·m         assumed    force limit ±3.5 kN, armature ±437 A
 loop settling times        10 ms (L_arm),  assumed    automatic tuning of the inversion;
-                           200 ms (c_bus),            inner loops of the bus chain ≥ 10×
+                           200 ms (c_bus)             inner loops of the bus chain ≥ 10×
                            20/5/8 ms                  faster than the bus loop, FC slowest
-                           (L_fc/L_bat/L_sc)
+                           (L_fc/L_bat/
+                           L_sc)
 =========================  ==============  =========  ===========================================
 
 The gains of the paper's speed controllers only make sense on a speed error in m/s

@@ -73,7 +73,7 @@ bus voltage reference              408 V              Table 4 rated voltage
 DC-link capacitance                20 mF              assumption: a few ms of bus-voltage time constant at 500 A
 converter inductors                1 mH, 5 mΩ         assumption: averaged-converter smoothing inductors
 initial BSOC, USOC                 0.6, 0.7           assumption: mid-window, room to charge and discharge
-filter                             2nd order, 0.01 Hz assumption (section 4.1 gives none): the largest FC load change
+filter                             2nd order 0.01 Hz  assumption (section 4.1 gives none): the largest FC load change
                                                       per second stays below Table 2's 10 % × 130 kW (measured:
                                                       6.5 kW/s, the start; 0.02 Hz gives 13.4 kW/s), and a lower
                                                       cut-off does not reduce the storage swing (21 MJ on C-WTVC)
