@@ -57,6 +57,7 @@ nb_merge_streams = True
 autosummary_generate = True
 autosummary_imported_members = False
 autodoc_default_options = {"member-order": "bysource"}
+autodoc_preserve_defaults = True  # ``targets=TARGETS``, not the repr of its value
 autodoc_typehints = "none"  # the numpydoc sections say the types
 autoclass_content = "class"
 numpydoc_show_class_members = False
@@ -73,8 +74,13 @@ numpydoc_validation_exclude = {r"^emr\.registry\.register$"}
 
 # --- cross-references (no intersphinx: the build needs no network) -------------------------------------------------------------------
 nitpicky = True
-nitpick_ignore = []
-nitpick_ignore_regex = []
+nitpick_ignore: list[tuple[str, str]] = []
+nitpick_ignore_regex = [
+    # the third-party libraries' own objects (base classes, functions named in docstrings)
+    (r"py:.*", r"(numpy|scipy|pandas|xarray|pydantic|argparse|networkx|matplotlib|dask|numba|graphviz)(\..+)?"),
+    # private base classes (``_Model``, ``_SharedNode``): named by show-inheritance, never documented
+    (r"py:class", r".*\._[A-Za-z]\w*"),
+]
 
 # --- HTML -----------------------------------------------------------------------------
 html_theme = "furo"
