@@ -15,10 +15,13 @@ the gallery shows what the registered models do, never a page that silently lack
 """
 from __future__ import annotations
 
+import concurrent.futures
 import importlib
+import multiprocessing
 import inspect
 import re
 import time
+import warnings
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -140,7 +143,12 @@ def _control_options(name: str) -> dict:
 
 
 def gallery_page(name: str, ep, out: Path) -> str:
-    """Derive, draw and run one registered model; write its figures into ``out``; return its page."""
+    """Derive, draw and run one registered model; write its figures into ``out``; return its page.
+
+    ``ep`` is the model's entry point, or its ``module:function`` string (from another process).
+    """
+    if isinstance(ep, str):
+        ep = registered_models()[name]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -168,8 +176,10 @@ def gallery_page(name: str, ep, out: Path) -> str:
         cycle = wltc_class3b()
         inputs["ref.v"] = (cycle.time_s, cycle.speed_ms)
     t0 = time.perf_counter()
-    sim = control.graph.compile(dt=float(run["dt"]), method=run["method"])
-    res = sim.run(t_end, inputs, progress=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sim = control.graph.compile(dt=float(run["dt"]), method=run["method"])
+        res = sim.run(t_end, inputs, progress=False)
     took = time.perf_counter() - t0
     names = [n for n in control.objectives if n in res] + \
         [n for n in control.objectives.values() if n in res]
@@ -179,15 +189,17 @@ def gallery_page(name: str, ep, out: Path) -> str:
     plt.close(fig)
     audit = res.energy_audit()
     extra = "".join(f" --{k} {v}" for k, v in RUN_SETTINGS.get(name, {}).items() if k != "t_end")
-    lines = [f"# {name}", "", f"{summary} (`{ep.value}`, `emr models` lists it.)", ""]
+    lines = [f"# {name}", "", f"`{ep.value}`, registered as `{name}` (`emr models` lists it): {summary}", ""]
     if doc:
-        lines += ["```{admonition} The model's module", "", doc, "```", ""]
+        # the module's docstring is reStructuredText (roles, math): read as such
+        body = "\n".join("   " + ln if ln.strip() else "" for ln in doc.splitlines())
+        lines += ["```{eval-rst}", f".. admonition:: The module, :mod:`{module}`", "", body, "```", ""]
     if name in CONTROL_OPTIONS:
         lines += [f"Its `meta` declares no objective: the control is derived with "
                   f"`derive_control(graph, **{CONTROL_OPTIONS[name]!r})`, the request of the notebook "
                   f"of *Getting started*.", ""]
     lines += ["## The EMR and its derived control", "",
-              f"`emr diagram {name} --control` draws it:", "",
+              f"`emr diagram {name} --control -o {name}-control.svg` draws it:", "",
               f"```{{image}} {name}-control.svg", f":alt: EMR of {name} with its inversion-based control", "```", "",
               "`inversion.derive_control(graph).describe()`:", "", "```text", control.describe(), "```", "",
               "## A short run", "",
@@ -196,22 +208,36 @@ def gallery_page(name: str, ep, out: Path) -> str:
               + (" The speed reference is the start of WLTC class 3b (`models.cycles.wltc_class3b`): the "
                  "truck's own cycle, C-WTVC, is a file the user gives." if name in WLTC_REFERENCE else ""), "",
               f"```{{image}} {name}-run.png", f":alt: {name}: the objectives and their references", "```", ""]
+    said = list(dict.fromkeys(f"{type(w.message).__name__}: {w.message}" for w in caught))
+    if said:
+        # what the compile and the run warned of is part of what the model does: shown, not hidden
+        lines += ["```{warning}", "The compile and the run warned:", "", *[f"* {w}" for w in said], "```", ""]
     return "\n".join(lines)
 
 
-def write_gallery(folder: Path, app=None) -> None:
+def _timed_page(name: str, ep: str, folder: Path) -> tuple[str, float]:
+    t0 = time.perf_counter()
+    page = gallery_page(name, ep, folder)
+    return page, time.perf_counter() - t0
+
+
+def write_gallery(folder: Path, app=None, workers: int = 2) -> None:
     """One page per registered model, and the gallery's index."""
     folder.mkdir(parents=True, exist_ok=True)
     models = registered_models()
-    for name, ep in models.items():
-        t0 = time.perf_counter()
-        try:
-            page = gallery_page(name, ep, folder)
-        except Exception as exc:
-            raise RuntimeError(f"gallery: model '{name}' ({ep.value}) could not be drawn, derived or run: "
-                               f"{type(exc).__name__}: {exc}") from exc
-        _write(folder / f"{name}.md", page)
-        _log().info(f"gallery: {name} in {time.perf_counter() - t0:.1f} s")
+    # one process a model, two at a time: most of a page is numba compiling its closed loop
+    # (cached on disk for the next build, `emr.cache`), which takes one core
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        jobs = {name: pool.submit(_timed_page, name, ep.value, folder) for name, ep in models.items()}
+        for name, job in jobs.items():
+            try:
+                page, took = job.result()
+            except Exception as exc:
+                raise RuntimeError(f"gallery: model '{name}' ({models[name].value}) could not be drawn, derived or "
+                                   f"run: {type(exc).__name__}: {exc}") from exc
+            _write(folder / f"{name}.md", page)
+            _log().info(f"gallery: {name} in {took:.1f} s")
     index = ["# Gallery", "",
              "One page per model registered in the `emr.models` entry-point group (`emr models` lists "
              "them): its EMR with the derived control, the control's description and a short run. "
