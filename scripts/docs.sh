@@ -13,5 +13,5 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   touch "$stamp"
 fi
 start=$(date +%s)
-.venv/bin/python -m sphinx -b html -q "$@" docs docs/_build/html
+.venv/bin/python -m sphinx -b html -q -j auto "$@" docs docs/_build/html
 echo "docs: built docs/_build/html/index.html in $(( $(date +%s) - start )) s"
