@@ -389,3 +389,31 @@ def test_tables_of_another_length_emit_the_unit_again():
     res = other.run(0.01)
     assert np.array_equal(res.data, other.run_python_reference(0.01).data)
     assert res.final("bat.E") == pytest.approx(12.5, abs=1e-3)
+
+
+@pytest.mark.parametrize("name", ["ebike", "city_bus", "fan_drive", "supercap_charger"])
+def test_systems_the_backend_was_not_written_for_run_in_c_as_in_python(name):
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "examples"))
+    try:
+        import newcomers
+    finally:
+        sys.path.pop(0)
+    sim = getattr(newcomers, name)().compile(dt=1e-4, method="euler", backend="c", cache=False)
+    inputs = {q: 0.5 for q in sim.inputs}
+    assert np.array_equal(sim.run(0.05, inputs).data, sim.run_python_reference(0.05, inputs).data)
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4", "linear-implicit-euler"])
+def test_the_unit_of_a_closed_loop_compiles_with_strict_warnings(method, tmp_path):
+    g, _ = _model("dc-drive", True)
+    g.check()
+    unit = c.emit(codegen.generate_program(g, g.variables(), method), g.name, g)
+    path = tmp_path / "unit.c"
+    path.write_text(unit.source)
+    out = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-O2", "-c", "-o",
+                          str(tmp_path / "unit.o"), str(path)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[:3000]
+    assert "#include <math.h>" in unit.source and "malloc" not in unit.source
+    assert unit.n_params == len(unit.flat_params(codegen.generate_program(g, g.variables(), method).params))
