@@ -317,6 +317,11 @@ def _agree(name: str, control: bool, t_end: float, method: str | None = None, to
         # a closed loop without a cycle of its own (the trucks'): a gentle acceleration
         if q not in inputs and q.startswith("ref.") and q.endswith(".v"):
             inputs[q] = ([0.0, t_end], [0.0, 1.0 * t_end])
+    missing = [q for q in sim_c.inputs if q not in inputs
+               and q.split(".")[1] not in g.elements[q.split(".")[0]].input_defaults()]
+    for q in missing:
+        # an open plant whose model gives no value (modulation indices): a small constant
+        inputs[q] = 0.1
     res_c = sim_c.run(t_end, inputs)
     res_n = g.compile(dt=dt, method=method).run(t_end, inputs)
     dev = _max_rel_dev(res_c.data, res_n.data)
