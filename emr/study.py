@@ -409,7 +409,9 @@ class Study:
         if isinstance(model, Simulation):
             self._sim = model
             graph = model.graph
-            opts = {"dt": model.dt, "method": model.method, "engine": model.engine,
+            backend = getattr(model, "backend", "numba")
+            opts = {"dt": model.dt, "method": model.method, "backend": backend,
+                    "engine": "numba" if backend == "c" else model.engine,
                     "audit": bool(model.layout.audit), "rtol": model.rtol, "atol": model.atol,
                     "max_wall_s": model.max_wall_s}
             opts.update(compile_options)

@@ -422,3 +422,15 @@ def test_the_unit_of_a_closed_loop_compiles_with_strict_warnings(method, tmp_pat
     assert out.returncode == 0, out.stderr[:3000]
     assert "#include <math.h>" in unit.source and "malloc" not in unit.source
     assert unit.n_params == len(unit.flat_params(codegen.generate_program(g, g.variables(), method).params))
+
+
+def test_a_study_of_a_c_simulation_compiles_its_cases_in_c():
+    from emr.examples import ev_demo
+    sim = ev_demo().compile(dt=1e-4, method="euler", backend="c", cache=False)
+    out = emr.Study(sim, [{"chassis.mass": 1500.0}, {"chassis.mass": 3000.0}], inputs={"chop.m": 0.6},
+                    t_end=0.2, metrics=["final:chassis.v"]).run(workers=1, progress=False)
+    assert not out.errors
+    finals = [o.metrics["final:chassis.v"] for o in out.outcomes]
+    assert finals[0] > finals[1] > 0.0
+    ref = sim.run(0.2, {"chop.m": 0.6})
+    assert finals[0] == ref.final("chassis.v")
