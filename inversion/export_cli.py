@@ -23,7 +23,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     from emr.cli import MODEL_HELP
 
     parser.description = HELP
-    sub = parser.add_subparsers(dest="format", required=True, metavar="FORMAT")
+    sub = parser.add_subparsers(dest="format", required=True, metavar="FORMAT",
+                                help="what to write: fmu (an FMI 2.0 co-simulation FMU) or c (the derived control)")
     p = sub.add_parser("fmu", help="an FMI 2.0 co-simulation FMU (binary for this platform, C sources inside)",
                        description="Write an FMI 2.0 co-simulation FMU of the model (or of its closed loop).")
     p.add_argument("model", help=MODEL_HELP)

@@ -38,6 +38,8 @@ import textwrap
 import types
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import CompileError
 
 
@@ -931,8 +933,8 @@ class _Function:
             return c_literal(obj), INT
         if isinstance(obj, float):
             return c_literal(obj), FLOAT
-        np_mod = _numpy()
-        if np_mod is not None and isinstance(obj, np_mod.generic) and obj.ndim == 0:
+        np_mod = np
+        if isinstance(obj, np_mod.generic) and obj.ndim == 0:
             if isinstance(obj, np_mod.bool_):
                 return c_literal(bool(obj)), BOOL
             if isinstance(obj, np_mod.integer):
@@ -944,7 +946,7 @@ class _Function:
             name, st = self.tr.constant_struct(obj)
             return f"(&{name})", st
         seq = obj
-        if np_mod is not None and isinstance(obj, np_mod.ndarray) and obj.ndim == 1:
+        if isinstance(obj, np_mod.ndarray) and obj.ndim == 1:
             seq = tuple(obj.tolist())
         if isinstance(seq, tuple) and seq and all(isinstance(x, (int, float)) and not isinstance(x, bool)
                                                   for x in seq):
@@ -979,7 +981,7 @@ class _Function:
         return f"{cf.name}({', '.join(texts)})", cf.result
 
     def intrinsic(self, node, fn, label, args):
-        np_mod = _numpy()
+        np_mod = np
         n = len(args)
         if fn is min or fn is max:
             if n < 2 or not all(isinstance(t, Scalar) for _, t in args):
@@ -1014,7 +1016,7 @@ class _Function:
         name = getattr(fn, "__name__", None)
         module = getattr(fn, "__module__", None) or ""
         is_math = name is not None and getattr(math, name, None) is fn
-        is_np = np_mod is not None and name is not None and getattr(np_mod, name, None) is fn
+        is_np = name is not None and getattr(np_mod, name, None) is fn
         if not (is_math or is_np):
             if isinstance(fn, types.BuiltinFunctionType) or module == "numpy" or isinstance(fn, type):
                 self.refuse(node, f"'{label}' is outside the C subset (math, min, max, abs and functions "
@@ -1116,14 +1118,6 @@ def _text(node) -> str:
     except Exception:  # noqa: BLE001 - only for a message
         return type(node).__name__
     return text if len(text) < 80 else text[:77] + "..."
-
-
-def _numpy():
-    try:
-        import numpy
-    except ImportError:  # pragma: no cover - numpy is a dependency
-        return None
-    return numpy
 
 
 __all__ = ["BOOL", "CFunction", "CTranslationError", "FLOAT", "INT", "RUNTIME", "Results", "Scalar", "Struct",
