@@ -350,6 +350,10 @@ def _simulate(args) -> int:
     if args.out:
         path = res.to_csv(args.out)
         print(f"wrote {path}")
+    if args.view:
+        # drawn by the viewer registered in the 'emr.display' group (Result.view)
+        res.view(args.view)
+        print(f"wrote {args.view}")
     return 0
 
 
@@ -395,6 +399,8 @@ def build_parser(describe: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--input", action="append", metavar="NAME=VALUE|NAME=@FILE.csv",
                    help="an input: a constant, or a table of time [s] and value from a CSV file (repeatable)")
     p.add_argument("--out", metavar="FILE.csv", help="write the results to this CSV file")
+    p.add_argument("--view", metavar="FILE.html",
+                   help="write the run drawn on its EMR, as one self-contained HTML page (emr view)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plugin", action="append", metavar="MODULE", help=PLUGIN_HELP)
     p.set_defaults(func=_simulate)

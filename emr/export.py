@@ -122,7 +122,8 @@ def result_meta(res, cols: list[str]) -> dict:
 
     ``aliases`` maps each alias among ``cols`` to the column it reads (`Result.aliases`),
     ``states`` names the states, ``links`` lists every link as `Result.links` does and
-    ``audit`` holds the rows of `Result.energy_audit` (None when the run kept none).
+    ``audit`` holds the rows of `Result.energy_audit` (None when the run kept none) and
+    ``model`` the model file of the graph that ran (`model_data`).
     JSON writes every float by its shortest exact text, so the audit reads back bit for bit.
     """
     aliases = res.aliases
@@ -132,7 +133,25 @@ def result_meta(res, cols: list[str]) -> dict:
     except EMRError:
         audit = None
     return {"format": 1, "aliases": {a: aliases[a] for a in cols if a in aliases},
-            "states": list(res.final_state()), "links": [list(x) for x in res.links()], "audit": audit}
+            "states": list(res.final_state()), "links": [list(x) for x in res.links()], "audit": audit,
+            "model": model_data(res)}
+
+
+def model_data(res) -> dict | None:
+    """The model file (`emr.modelfile.to_dict`) of the graph that ran, for `result_meta`:
+    what redraws its diagram (``emr view``) from a saved result.
+
+    A result read back gives the model it was saved with.  None when the graph cannot be
+    written as a model file (an element type that is not registered), or is not known.
+    """
+    from .modelfile import ModelFileError, to_dict
+
+    if res.graph is None:
+        return res._saved.model if res._saved is not None else None
+    try:
+        return to_dict(res.graph)
+    except ModelFileError:
+        return None
 
 
 def to_xarray(res, names: list[str] | None = None):

@@ -420,10 +420,55 @@ class Result:
 
         Its columns, aliases, units, descriptions, run figures, states, links and energy
         audit are those of the result saved (a CSV file keeps them in ``<file>.csv.json``
-        beside it); ``graph`` is None: the graph itself is not in the file.
+        beside it); ``graph`` is None, and `model_graph` builds the graph again from the model
+        file saved with it.
         """
 
         return load_result(path)
+
+    def model_graph(self):
+        """The graph that ran: ``graph``, or for a result read from a file the graph of the
+        model file saved in its metadata (a derived closed loop is derived again).
+
+        Raises
+        ------
+        EMRError
+            A result read from a file saved without its model (a graph whose element
+            types are not registered, or a file written by other means).
+        """
+        if self.graph is not None:
+            return self.graph
+        model = self._saved.model if self._saved is not None else None
+        if model is None:
+            where = f" read from '{self._saved.path}'" if self._saved is not None else ""
+            raise EMRError(f"result of graph '{self.graph_name}'{where} carries no model file: it was saved from "
+                           "a graph whose element types are not registered, or by an older emr; save the run "
+                           "again with Result.save")
+        from .graph import Graph
+        from .modelfile import from_dict
+
+        return from_dict(model, Graph, source=f"model saved in '{self._saved.path}'")
+
+    def view(self, path=None, **options):
+        """The run drawn on its EMR in the browser: one self-contained HTML page.
+
+        Found through the entry point ``view`` of group ``emr.display``
+        (`diagrams.view.view_result`): power links set by a time slider, the energy audit
+        up to that time, time series on click, the energy flows of the run.  Returns an
+        object that Jupyter shows inline; with ``path`` the page is also written there.
+
+        Raises
+        ------
+        EMRError
+            No viewer is installed, or the graph is not known (`model_graph`).
+        """
+        from importlib.metadata import entry_points
+
+        eps = [ep for ep in entry_points(group="emr.display") if ep.name == "view"]
+        if not eps:
+            raise EMRError(f"result of graph '{self.graph_name}': no viewer registered as entry point 'view' of "
+                           "group 'emr.display'; install emr with its diagrams package")
+        return eps[0].load()(self, path, **options)
 
     def summary(self) -> str:
         """A few lines: solver, steps, wall time, final states."""
@@ -464,6 +509,7 @@ class _Saved:
     states: list[str]
     links: list
     audit: list | None
+    model: dict | None = None        # the model file of the graph that ran (emr.export.model_data)
 
     @property
     def index(self) -> dict[str, int]:
@@ -502,7 +548,7 @@ def load_result(path):
     desc = dict(attrs.get("descriptions") or {})
     res._saved = _Saved(Path(path), attrs.get("graph", ""), ["t"] + cols, aliases, units, desc,
                         [q for q in meta.get("states", []) if q in df.columns],
-                        [tuple(x) for x in meta.get("links", [])], meta.get("audit"))
+                        [tuple(x) for x in meta.get("links", [])], meta.get("audit"), meta.get("model"))
     return res
 
 
