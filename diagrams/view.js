@@ -2,7 +2,9 @@
    time, the energy audit, time series (uPlot) and the energy flows (d3-sankey). */
 (function () {
   "use strict";
+  const T0 = performance.now();
   const DATA = JSON.parse(document.getElementById("emr-data").textContent);
+  const T_PARSE = performance.now() - T0;
   const $ = (id) => document.getElementById(id);
   const SVGNS = "http://www.w3.org/2000/svg";
   const WMIN = 1.0, WMAX = 16.0;
@@ -411,6 +413,7 @@
       if (e.code === "Space") { e.preventDefault(); play(!state.playing); }
     });
     showRun(0);
+    view.timing = { scriptStart: T0, parse: T_PARSE, init: performance.now() - T0 };
     view.readyMs = performance.now();
     view.ready = true;
   }

@@ -45,9 +45,9 @@ from .render import _end, compose
 from .scene import build_scene
 
 #: at most this many slider positions (logged rows, evenly spread) per run
-FRAMES = 3000
+FRAMES = 2000
 #: pixel columns of the plots: min/max decimation keeps two points per column
-COLUMNS = 1200
+COLUMNS = 1000
 
 #: the vendored libraries inlined into each page, in load order: (script or style, licence)
 _SCRIPTS = (("uPlot.iife.min.js", "uPlot.LICENSE"), ("d3-array.min.js", "d3-array.LICENSE"),
@@ -281,16 +281,21 @@ def _plots(res, scene, link_rows) -> dict:
     return out
 
 
-def _run_data(run: Run, frames: int, columns: int) -> dict:
+def run_data(run: Run, frames: int = FRAMES, columns: int = COLUMNS) -> dict:
+    """What the page holds of one run: its diagram, thinned data, audit and energy flows.
+
+    Plain JSON-able data: a run made elsewhere (a worker process) sends this back, and
+    `view_html` takes it in place of a `Run`.
+    """
     res = run.result
     graph = run.graph if run.graph is not None else res.model_graph()
     svg, (scene, geo) = diagram_svg(graph)
     n = res.data.shape[0]
     rows = frame_rows(n, frames)
     t = res.t
-    names = [c for c in res.names if c != "t"]
-    cols = [res.names.index(c) for c in names]
-    tx, dec = minmax_decimate(t, res.data[:, cols], columns)
+    names = list(res.names[1:])  # every column but the time, in the order of ``data`` (a view, no copy)
+    cols = list(range(1, len(res.names)))
+    tx, dec = minmax_decimate(t, res.data[:, 1:], columns)
     link_rows = []
     powers = {}
     for name, up, effort, flow, down in res.links():
@@ -346,7 +351,7 @@ def view_html(runs, title: str | None = None, *, timeline: bool = False, frames:
 
     Parameters
     ----------
-    runs : emr.Result, Run, or a sequence of them
+    runs : emr.Result, Run, the `run_data` of one, or a sequence of them
         The runs; each needs its graph (a live result's, or the model file a saved one
         carries).  Several runs get a switch (or, with ``timeline``, a time line).
     title : str, optional
@@ -368,11 +373,11 @@ def view_html(runs, title: str | None = None, *, timeline: bool = False, frames:
     """
     if not isinstance(runs, (list, tuple)):
         runs = [runs]
-    runs = [r if isinstance(r, Run) else Run(r) for r in runs]
     if not runs:
         raise ValueError("view_html() needs at least one run")
-    data = {"title": title or runs[0].result.graph_name, "timeline": bool(timeline),
-            "runs": [_run_data(r, frames, columns) for r in runs]}
+    made = [r if isinstance(r, dict) else run_data(r if isinstance(r, Run) else Run(r), frames, columns)
+            for r in runs]
+    data = {"title": title or made[0]["graph"], "timeline": bool(timeline), "runs": made}
     blob = json.dumps(data, separators=(",", ":"), allow_nan=False, default=_json_default).replace("</", "<\\/")
     vendor = "vendor/"
     licences = "\n".join(f"/* {lic} (bundled {js}):\n{_asset(vendor + lic).replace('*/', '* /')}\n*/"
@@ -449,5 +454,5 @@ def view_result(res, path=None, **options) -> View:
     return v
 
 
-__all__ = ["Run", "View", "view_html", "write_view", "view_result", "minmax_decimate", "frame_rows",
+__all__ = ["Run", "View", "run_data", "view_html", "write_view", "view_result", "minmax_decimate", "frame_rows",
            "diagram_svg", "FRAMES", "COLUMNS"]

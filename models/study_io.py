@@ -222,3 +222,21 @@ def load_cycle_option(path, default: Callable[[], DrivingCycle] | None = None,
 
 __all__ = ["Steps", "format_table", "json_default", "load_cycle_option", "output_dir", "pyplot",
            "save_figure", "steps_from_args", "write_json"]
+
+
+def write_view(runs, path: str | os.PathLike[str], title: str, **options) -> Path | None:
+    """A study's runs drawn on their EMR in one HTML page (`diagrams.view.write_view`).
+
+    The study's other outputs are written already: a view that cannot be made is said on
+    stderr, with why, and returns None instead of failing the study.
+    """
+    import sys
+
+    from diagrams.errors import DiagramError
+    from diagrams.view import write_view as _write
+
+    try:
+        return _write(runs, path, title=title, **options)
+    except (EMRError, DiagramError, OSError) as exc:
+        print(f"warning: no view written to '{path}': {exc}", file=sys.stderr)
+        return None

@@ -20,8 +20,10 @@ from emr import ParameterError, SimulationError
 from emr.export import provenance
 from emr.simulation import DEFAULT_ROWS
 
+from diagrams.view import Run
+
 from ..cycles import DrivingCycle, wltc_class3b
-from ..study_io import Steps, format_table, output_dir, pyplot, save_figure, write_json
+from ..study_io import Steps, format_table, output_dir, pyplot, save_figure, write_json, write_view
 from .control import STEPS, closed_loop
 from .metrics import BRANCHES, TrackingLostWarning, check_run, summarize_run
 from .plant import plant
@@ -197,7 +199,8 @@ def write_outputs(results: dict, summary: dict, refs: dict, cycle: DrivingCycle,
     """Fig. 10–13 equivalents as PNG and SVG, the time series of each run
     (``timeseries_<controller>.nc``, every logged column, compressed, one row in as many
     as keep about `emr.simulation.DEFAULT_ROWS`) and ``summary.json`` (with the versions
-    and the command line, ``provenance``), in ``out``."""
+    and the command line, ``provenance``) and ``view.html`` (both runs on the EMR, switchable:
+    `diagrams.view`), in ``out``."""
     plt = pyplot()
     out = output_dir(out)
     solver = summary["solver"]
@@ -269,6 +272,11 @@ def write_outputs(results: dict, summary: dict, refs: dict, cycle: DrivingCycle,
         written.append(r.thinned(every).save(out / f"timeseries_{name}.nc", compress=True))
     summary["provenance"] = provenance()
     written.append(write_json(out / "summary.json", summary))
+    # both controllers on the EMR, switchable (diagrams.view)
+    view = write_view([Run(r, labels.get(name, name)) for name, r in results.items()], out / "view.html",
+                      title=f"FCHEV on {cycle.name} — {solver}")
+    if view is not None:
+        written.append(view)
     return written
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from emr.errors import EMRError
 from emr.export import provenance
 
-from ..study_io import Steps, output_dir, pyplot, save_figure, write_json
+from ..study_io import Steps, output_dir, pyplot, save_figure, write_json, write_view
 from . import metrics as tm
 from .components import FARADAY, M_H2, LithiumPack
 from .control import STEPS, coarse as coarse_loop, controlled
@@ -299,7 +299,8 @@ def reproduce(cycle, out_dir, *, t_end: float | None = None, steps: Steps = REPR
 
 def write_outputs(three: VehicleRun, two: VehicleRun, out_dir,
                   scaled: tuple[VehicleRun, VehicleRun] | None = None) -> dict:
-    """Write the plots, the time series of both runs (``timeseries_<name>.nc``) and ``summary.json``
+    """Write the plots, the time series of both runs (``timeseries_<name>.nc``), their views
+    (``view_<name>.html``: `diagrams.view`) and ``summary.json``
     (with the versions and the command line) of a pair of runs, and the scaled stack's plots; returns
     the summary."""
     out = output_dir(out_dir)
@@ -308,6 +309,7 @@ def write_outputs(three: VehicleRun, two: VehicleRun, out_dir,
     plot(two, out, "fig11_two_sources", "Fuel cell + battery (cf. Fig. 11)")
     for run in (three, two):
         run.result.save(out / f"timeseries_{run.name}.nc", compress=True)
+        write_view(run.result, out / f"view_{run.name}.html", title=f"{run.name} truck")  # diagrams.view
     s["provenance"] = provenance()
     if scaled is not None:
         plot(scaled[0], out, "fig10_three_sources_130kW", "Three sources, stack scaled to 130 kW")

@@ -52,6 +52,8 @@ from scipy.integrate import trapezoid
 from emr.errors import EMRError
 from emr.study import connect
 
+from diagrams.view import Run, run_data
+
 from ..cycles import DrivingCycle
 from .components import LithiumPack
 from .control import COARSE_DT, coarse as coarse_loop, controlled
@@ -306,11 +308,18 @@ class LegRun:
     bsoc_end: float | None   # the towed battery's SOC at the end (None without one)
 
 
+#: slider positions and plot columns of each leg in the day's view (a day holds many legs)
+DAY_VIEW_FRAMES = 400
+
+
 def drive_leg(name: str, k: int, route: Route, profile: DrivingCycle, tractor: TractorState, spec: TruckSpec,
               dt: float | None = None, coarse: bool = True) -> LegRun:
     """Run leg ``k`` of ``route`` for tractor ``name`` (`run_leg`) and keep what the day needs."""
     res, cfg, leg_spec = run_leg(profile, tractor, spec, dt=dt, coarse=coarse)
     rec = _record(name, k, route, profile, res, cfg, leg_spec, tractor, tractor.h2_kg)
+    # the leg on its EMR for the day's view (emr transport): plain data, as a worker sends it back
+    rec.trace["view"] = run_data(Run(res, f"{name}, leg {k}: {rec.start} → {rec.end} ({rec.configuration})",
+                                     start=rec.depart_s), frames=DAY_VIEW_FRAMES, columns=DAY_VIEW_FRAMES)
     return LegRun(rec, np.array(res.t), np.array(res["chassis.v"]), (res["fc.m_h2"] - res["fc.m_h2"][0]) / 1e3,
                   np.array(res["uc.usoc"]), res.final("bat.soc") if cfg.battery else None)
 

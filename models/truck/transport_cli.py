@@ -9,8 +9,9 @@
 Prints the per-leg table (distance, hydrogen, battery Ah and Aheff, fuel-cell
 degradation, time behind the profile) and the events, and writes into ``--out``
 (``results/transport`` by default) ``timeline.png`` (speed, hydrogen in the tank, each
-towed battery's SOC, USOC, events marked; the first tractor), ``legs.csv`` and
-``summary.json``.  Whatever the route leaves uncovered is listed; the exit code is then 3.
+towed battery's SOC, USOC, events marked; the first tractor), ``legs.csv``,
+``summary.json`` and ``day_view.html`` (the legs on a time line, each opening the truck's EMR
+for that leg: `diagrams.view`).  Whatever the route leaves uncovered is listed; the exit code is then 3.
 """
 from __future__ import annotations
 
@@ -43,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
 
     from emr.errors import EMRError
 
-    from ..study_io import load_cycle_option
+    from ..study_io import load_cycle_option, write_view
     from .route import route_arg
     from .transport import plot_timeline, run_day
 
@@ -70,6 +71,10 @@ def run(args: argparse.Namespace) -> int:
         (out / "summary.json").write_text(json.dumps(s, indent=2, default=float))
     except OSError as exc:
         raise EMRError(f"cannot write the results to '{out}': {exc.strerror or exc}") from None
+    # the legs on a time line, each opening its truck's EMR (diagrams.view)
+    views = [g.trace["view"] for g in day.legs if "view" in g.trace]
+    if views and write_view(views, out / "day_view.html", title=f"{route.name}: a day", timeline=True):
+        print(f"wrote {out}/day_view.html")
     print(f"wrote {out}/timeline.png, {out}/legs.csv, {out}/summary.json ({wall:.1f} s)")
     return 3 if day.uncovered else 0
 
