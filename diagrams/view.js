@@ -85,9 +85,10 @@
     state.run = run;
     arrays(run);
     const box = $("emr-diagram");
-    box.innerHTML = run.svg;
-    const svg = box.querySelector("svg");
-    svg.removeAttribute("width"); svg.removeAttribute("height");
+    box.innerHTML = `<div class="emr-stack">${run.svg}${run.overlay}</div>`;
+    const svg = box.querySelector(".emr-stack");
+    box.querySelector("svg").removeAttribute("width");
+    box.querySelector("svg").removeAttribute("height");
     // the page's own tips replace the SVG's titles
     svg.querySelectorAll(".emr-link > title, [data-element] > title").forEach((t) => t.remove());
     run.bands = {};

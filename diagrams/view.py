@@ -32,6 +32,7 @@ import html
 import json
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -174,16 +175,19 @@ def _overlay(scene, pl) -> tuple[str, dict]:
     return "\n".join(parts), geo
 
 
-def diagram_svg(graph) -> tuple[str, dict]:
-    """The EMR of ``graph`` as `diagrams.render_svg` draws it, with the power bands under
-    its links (`_overlay`); and each link's middle point."""
+def diagram_svg(graph) -> tuple[str, str, object, dict]:
+    """The EMR of ``graph`` as `diagrams.render_svg` draws it; the power bands of its links
+    (`_overlay`) as a second SVG of the same frame, laid over it (the page redraws that
+    layer alone as the slider moves); the scene; each link's middle point."""
     scene = build_scene(graph)
     pl = place(scene)
     svg = compose(scene, pl)
-    overlay, geo = _overlay(scene, pl)
-    head, sep, rest = svg.partition('<g class="emr-content"')
-    line_end = rest.index(">") + 1
-    return head + sep + rest[:line_end] + "\n" + overlay + rest[line_end:], (scene, geo)
+    bands, geo = _overlay(scene, pl)
+    root = re.search(r'<svg [^>]*viewBox="([^"]+)"', svg).group(1)
+    shift = re.search(r'<g class="emr-content" transform="([^"]+)"', svg).group(1)
+    overlay = (f'<svg xmlns="http://www.w3.org/2000/svg" class="emr-overlay" viewBox="{root}">'
+               f'<g transform="{shift}">{bands}</g></svg>')
+    return svg, overlay, scene, geo
 
 
 def _audit_series(res, graph, rows: np.ndarray) -> tuple[list, dict]:
@@ -289,7 +293,7 @@ def run_data(run: Run, frames: int = FRAMES, columns: int = COLUMNS) -> dict:
     """
     res = run.result
     graph = run.graph if run.graph is not None else res.model_graph()
-    svg, (scene, geo) = diagram_svg(graph)
+    svg, overlay, scene, geo = diagram_svg(graph)
     n = res.data.shape[0]
     rows = frame_rows(n, frames)
     t = res.t
@@ -316,16 +320,19 @@ def run_data(run: Run, frames: int = FRAMES, columns: int = COLUMNS) -> dict:
         elements.append({"name": name, "kind": "strategy", "level": "control", "anchor": None,
                          "type": type(graph.elements[name]).__name__})
     plots = _plots(res, scene, link_rows)
+    # what the slider shows at each frame: the links' efforts, flows and powers (and the audit)
+    shown = {res.aliases.get(q, q) for ln in link_rows for q in (ln["effort"], ln["flow"])}
     variables = {}
     for j, name in enumerate(names):
-        variables[name] = {"unit": res.unit(name), "desc": res.description(name),
-                           "frame": _b64(res.data[rows, cols[j]]), "plot": _b64(dec[:, j])}
+        variables[name] = {"unit": res.unit(name), "desc": res.description(name), "plot": _b64(dec[:, j])}
+        if name in shown:
+            variables[name]["frame"] = _b64(res.data[rows, cols[j]])
     for k, ln in enumerate(link_rows):
         variables[f"P[{ln['id']}]"] = {"unit": "W", "desc": f"power of link {ln['name']}, positive downstream",
                                        "frame": _b64(powers[ln["id"]][rows]), "plot": _b64(pdec[:, k])}
     return {
         "label": run.label or res.graph_name, "graph": res.graph_name, "start": float(run.start),
-        "svg": svg, "geo": geo, "rows": int(n),
+        "svg": svg, "overlay": overlay, "geo": geo, "rows": int(n),
         "t_frame": _b64(t[rows], np.float64), "t_plot": _b64(tx, np.float64),
         "variables": variables, "aliases": res.aliases, "links": link_rows, "elements": elements,
         "audit_order": order, "plots": plots,

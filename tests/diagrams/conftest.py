@@ -335,3 +335,20 @@ def _centre(g: ET.Element) -> tuple[float, float]:
 def centre():
     """``centre(group)``: centre of a pictogram group's first shape."""
     return _centre
+
+
+def rlc_model() -> emr.Graph:
+    """A source charging a capacitor through an inductor, a resistor across it: the current
+    rings, so the power of two links turns round several times."""
+    from emr.library import ResistiveLoad
+
+    g = emr.Graph("rlc")
+    g.chain(VoltageSource("src", voltage=100.0, resistance=0.1), Inductor("L", inductance=1e-3, resistance=0.01),
+            Capacitor("C", capacitance=1e-3), ResistiveLoad("load", resistance=100.0))
+    return g
+
+
+@pytest.fixture(scope="session")
+def rlc_run():
+    """50 ms of `rlc_model` (5001 logged rows)."""
+    return rlc_model().compile(dt=1e-5, method="rk4").run(0.05, {})
