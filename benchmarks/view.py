@@ -52,7 +52,6 @@ def measure(page, url: str, moves: int = 60) -> dict:
     page.wait_for_function("window.emrView && window.emrView.ready", timeout=60000)
     load_s = time.perf_counter() - t0
     ready_ms = page.evaluate("window.emrView.readyMs")
-    print("timing", page.evaluate("window.emrView.timing"))
     fps = page.evaluate("""async (moves) => {
         const slider = document.getElementById('emr-slider');
         const n = +slider.max;
@@ -100,9 +99,13 @@ def main(argv=None) -> dict:
         page = browser.new_page(viewport={"width": 1500, "height": 1000})
         figures = measure(page, path.resolve().as_uri())
         if args.png:
-            page.evaluate("window.emrView.setFrame(Math.round(0.83 * window.emrView.state.run.tFrame.length))")
-            page.evaluate("window.emrView.select({element: 'c_bus'})")
-            page.screenshot(path=args.png, full_page=True)
+            # the README's picture: the extra-high-speed phase, the DC link's output plotted
+            shot = browser.new_page(viewport={"width": 1800, "height": 1250})
+            shot.goto(path.resolve().as_uri())
+            shot.wait_for_function("window.emrView && window.emrView.ready", timeout=60000)
+            shot.evaluate("window.emrView.setFrame(Math.round(0.83 * window.emrView.state.run.tFrame.length))")
+            shot.evaluate("window.emrView.select({link: 'c_bus.out->drive.in'})")
+            shot.screenshot(path=args.png)
         browser.close()
     if not args.keep:
         shutil.rmtree(folder, ignore_errors=True)
