@@ -179,6 +179,9 @@ def diagram_svg(graph) -> tuple[str, str, object, dict]:
     """The EMR of ``graph`` as `diagrams.render_svg` draws it; the power bands of its links
     (`_overlay`) as a second SVG of the same frame, laid over it (the page redraws that
     layer alone as the slider moves); the scene; each link's middle point."""
+    key = _structure(graph)
+    if key in _DRAWN:
+        return _DRAWN[key]
     scene = build_scene(graph)
     pl = place(scene)
     svg = compose(scene, pl)
@@ -187,7 +190,24 @@ def diagram_svg(graph) -> tuple[str, str, object, dict]:
     shift = re.search(r'<g class="emr-content" transform="([^"]+)"', svg).group(1)
     overlay = (f'<svg xmlns="http://www.w3.org/2000/svg" class="emr-overlay" viewBox="{root}">'
                f'<g transform="{shift}">{bands}</g></svg>')
-    return svg, overlay, scene, geo
+    _DRAWN[key] = svg, overlay, scene, geo
+    if len(_DRAWN) > 32:
+        _DRAWN.pop(next(iter(_DRAWN)))
+    return _DRAWN[key]
+
+
+#: diagrams already laid out, by the structure of their graph (`_structure`): the legs of a
+#: day share a few configurations, each laid out by Graphviz once
+_DRAWN: dict = {}
+
+
+def _structure(graph) -> tuple:
+    """What the drawing of ``graph`` depends on: its elements (name, class, kind, form, the
+    element it inverts), links, feeds and problems."""
+    els = tuple((n, type(e).__qualname__, e.kind, getattr(e, "form", None), getattr(e, "inverts", None))
+                for n, e in graph.elements.items())
+    return (graph.name, els, tuple(map(str, graph.links)), tuple(sorted(graph.feeds.items())),
+            tuple(map(str, graph.problems())))
 
 
 def _audit_series(res, graph, rows: np.ndarray) -> tuple[list, dict]:

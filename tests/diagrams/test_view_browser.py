@@ -5,8 +5,8 @@ slider, the values shown are the result's at that time to display precision, cli
 draws the plots, nothing reaches the network or the console's errors, and a screenshot
 stays within a tolerance of the committed reference (``reference/view_rlc.png``; set
 ``EMR_UPDATE_VIEW_REFERENCE=1`` to write it again after an intended change of the page).
-The load time and frame rate of the whole FCHEV run are measured by the slow test (and
-printed by ``benchmarks/view.py``); a short FCHEV run is measured by default.
+The load time and frame rate are measured on the small run by default, on a short and on the
+whole FCHEV run by the slow tests (and printed by ``benchmarks/view.py``).
 """
 from __future__ import annotations
 
@@ -295,6 +295,11 @@ def _check_speed(browser, path: Path, tries: int = 3):
     assert max(rates) >= 30.0
 
 
+def test_view_is_fast(browser, rlc_page_file):
+    _check_speed(browser, rlc_page_file)
+
+
+@pytest.mark.slow  # derives and compiles the FCHEV's closed loop
 def test_short_fchev_view_is_fast(browser, tmp_path):
     _check_speed(browser, _fchev_view(20.0, tmp_path / "fchev20.html"))
 

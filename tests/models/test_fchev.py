@@ -418,3 +418,20 @@ def test_soc_swing_by_phase_splits_the_wltc_phases():
     short.t = Run.t[:7000]
     short.cols = {k: v[:7000] for k, v in Run.cols.items()}
     assert list(soc_swing_by_phase(short)) == ["low"]
+
+
+@pytest.mark.slow
+def test_reproduce_writes_a_view_of_both_controllers(tmp_path):
+    import json
+    import re
+
+    from models.fchev.study import run_study, write_outputs
+
+    cycle = wltc_class3b().truncated(3.0)
+    results, summary, refs = run_study(cycle)
+    files = write_outputs(results, summary, refs, cycle, tmp_path)
+    assert tmp_path / "view.html" in files
+    text = (tmp_path / "view.html").read_text(encoding="utf-8")
+    data = json.loads(re.search(r'id="emr-data">(.*?)</script>', text, re.S).group(1).replace("<\\/", "</"))
+    assert [r["label"] for r in data["runs"]] == ["backstepping SMC", "PID"]
+    assert data["runs"][0]["rows"] == results["smc"].data.shape[0]

@@ -162,6 +162,8 @@ def test_reproduce_writes_the_summary(tmp_path, runs):
     assert "aheff_reduction_pct" in data
     assert (tmp_path / "fig10_three_sources.png").stat().st_size > 10_000
     assert (tmp_path / "fig11_two_sources.png").is_file()
+    for key in ("three_source", "two_source"):  # each truck drawn on its EMR (diagrams.view)
+        assert 'id="emr-data"' in (tmp_path / f"view_{key}.html").read_text(encoding="utf-8")
     assert "why they differ" in truck_study.table(s)
     assert np.isfinite(data["aheff_reduction_pct"])
 

@@ -182,6 +182,17 @@ def test_the_day_swaps_refuels_and_carries_the_state(day):
 
 
 @pytest.mark.slow
+def test_the_day_view_puts_the_legs_on_a_time_line(day, tmp_path):
+    from diagrams.view import view_html
+
+    runs = [g.trace["view"] for g in day.legs]
+    assert [r["start"] for r in runs] == [g.depart_s for g in day.legs]
+    assert runs[0]["label"].startswith("T1, leg 0: A → B")
+    text = view_html(runs, "day", timeline=True)
+    assert text.count('"label":"T1, leg') == len(day.legs) and '"timeline":true' in text
+
+
+@pytest.mark.slow
 def test_a_tank_that_runs_dry_is_a_clear_message():
     route = validate_route(json.loads(json.dumps({
         "tractor": {"tank_kg": 10.0, "h2_kg": 0.05, "reserve_kg": 0.01},
