@@ -39,6 +39,10 @@ from pathlib import Path
 
 import numpy as np
 
+from emr.errors import EMRError
+from emr.graph import Graph
+from emr.modelfile import from_dict
+
 from . import pictograms as pg
 from .errors import OutputPathError
 from .layout import place
@@ -68,7 +72,7 @@ class Run:
     label : str
         What the switch calls it (``"smc"``, ``"leg 3: depot → port"``).
     graph : emr.Graph, optional
-        The graph to draw; the result's own (`emr.Result.model_graph`) by default.
+        The graph to draw; the result's own (`graph_of`) by default.
     start : float
         Where the run starts on a day's time line [s] (`view_html` with ``timeline``).
     """
@@ -305,6 +309,27 @@ def _plots(res, scene, link_rows) -> dict:
     return out
 
 
+def graph_of(res):
+    """The graph that ran ``res``: its ``graph``, or for a result read from a file the graph
+    of the model file saved with it (`emr.Result.model_data`; a derived closed loop is
+    derived again).
+
+    Raises
+    ------
+    emr.EMRError
+        A result saved without its model (a graph whose element types are not registered,
+        or a file written by other means).
+    """
+    if res.graph is not None:
+        return res.graph
+    model = res.model_data
+    if model is None:
+        raise EMRError(f"result of graph '{res.graph_name}' carries no model file: it was saved from a graph "
+                       "whose element types are not registered, or by other means; save the run again with "
+                       "Result.save")
+    return from_dict(model, Graph, source=f"the model saved with the result of graph '{res.graph_name}'")
+
+
 def run_data(run: Run, frames: int = FRAMES, columns: int = COLUMNS) -> dict:
     """What the page holds of one run: its diagram, thinned data, audit and energy flows.
 
@@ -312,7 +337,7 @@ def run_data(run: Run, frames: int = FRAMES, columns: int = COLUMNS) -> dict:
     `view_html` takes it in place of a `Run`.
     """
     res = run.result
-    graph = run.graph if run.graph is not None else res.model_graph()
+    graph = run.graph if run.graph is not None else graph_of(res)
     svg, overlay, scene, geo = diagram_svg(graph)
     n = res.data.shape[0]
     rows = frame_rows(n, frames)
@@ -481,5 +506,5 @@ def view_result(res, path=None, **options) -> View:
     return v
 
 
-__all__ = ["Run", "View", "run_data", "view_html", "write_view", "view_result", "minmax_decimate", "frame_rows",
+__all__ = ["Run", "View", "run_data", "graph_of", "view_html", "write_view", "view_result", "minmax_decimate", "frame_rows",
            "diagram_svg", "FRAMES", "COLUMNS"]

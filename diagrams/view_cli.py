@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     """Load the results, rebuild their graphs from the model files they carry, write the page."""
     from emr import Result
 
-    from .view import Run, write_view
+    from .view import Run, graph_of, write_view
 
     runs = []
     start = 0.0
@@ -67,7 +67,11 @@ def run(args: argparse.Namespace) -> int:
         base = Path(ref) if Path(ref).is_dir() else Path(ref).parent
         for path in result_files(ref):
             res = Result.load(path)
-            runs.append(Run(res, _label(path, base), graph=res.model_graph(), start=start))
+            try:
+                graph = graph_of(res)
+            except EMRError as exc:
+                raise EMRError(f"emr view: '{path}': {exc}") from None
+            runs.append(Run(res, _label(path, base), graph=graph, start=start))
             start += float(res.t[-1] - res.t[0])
     out = write_view(runs, args.output, title=args.title, timeline=args.timeline)
     size = out.stat().st_size / 1e6

@@ -420,34 +420,23 @@ class Result:
 
         Its columns, aliases, units, descriptions, run figures, states, links and energy
         audit are those of the result saved (a CSV file keeps them in ``<file>.csv.json``
-        beside it); ``graph`` is None, and `model_graph` builds the graph again from the model
-        file saved with it.
+        beside it); ``graph`` is None, and `model_data` holds the model file of the graph,
+        saved with it.
         """
 
         return load_result(path)
 
-    def model_graph(self):
-        """The graph that ran: ``graph``, or for a result read from a file the graph of the
-        model file saved in its metadata (a derived closed loop is derived again).
-
-        Raises
-        ------
-        EMRError
-            A result read from a file saved without its model (a graph whose element
-            types are not registered, or a file written by other means).
+    @property
+    def model_data(self) -> dict | None:
+        """The model file (`emr.modelfile.to_dict`) of the graph that ran: the live graph's,
+        or the one saved in the metadata of a result read from a file; None when the graph
+        cannot be written as a model file (an element type that is not registered) or was
+        not saved with the result.  ``emr.Graph.from_dict``-style reading
+        (`emr.modelfile.from_dict`) builds the graph again; `diagrams.view.graph_of` does.
         """
-        if self.graph is not None:
-            return self.graph
-        model = self._saved.model if self._saved is not None else None
-        if model is None:
-            where = f" read from '{self._saved.path}'" if self._saved is not None else ""
-            raise EMRError(f"result of graph '{self.graph_name}'{where} carries no model file: it was saved from "
-                           "a graph whose element types are not registered, or by an older emr; save the run "
-                           "again with Result.save")
-        from .graph import Graph
-        from .modelfile import from_dict
+        from .export import model_data
 
-        return from_dict(model, Graph, source=f"model saved in '{self._saved.path}'")
+        return model_data(self)
 
     def view(self, path=None, **options):
         """The run drawn on its EMR in the browser: one self-contained HTML page.
@@ -460,7 +449,8 @@ class Result:
         Raises
         ------
         EMRError
-            No viewer is installed, or the graph is not known (`model_graph`).
+            No viewer is installed, or the graph is not known (a result read from a file
+            saved without its model: `model_data` is None).
         """
         from importlib.metadata import entry_points
 

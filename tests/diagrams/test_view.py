@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import emr
-from diagrams.view import COLUMNS, Run, frame_rows, minmax_decimate, run_data, view_html
+from diagrams.view import COLUMNS, Run, frame_rows, graph_of, minmax_decimate, run_data, view_html
 from emr.cli import main
 
 
@@ -117,23 +117,25 @@ def test_saved_result_carries_its_model_and_views_alike(ev_run, tmp_path):
     for ext in (".nc", ".parquet", ".csv"):
         path = ev_run.save(tmp_path / f"run{ext}")
         back = emr.Result.load(path)
-        g = back.model_graph()
+        g = graph_of(back)
         assert sorted(g.elements) == sorted(ev_run.graph.elements)
         assert [str(x) for x in g.links] == [str(x) for x in ev_run.graph.links]
     a, b = run_data(Run(ev_run)), run_data(Run(emr.Result.load(tmp_path / "run.nc")))
     assert a["svg"] == b["svg"] and a["plots"] == b["plots"] and a["sankey"] == b["sankey"]
 
 
-def test_a_result_without_its_model_says_so(ev_run, tmp_path):
+def test_a_result_without_its_model_says_so(ev_run, tmp_path, capsys):
     import pandas as pd
 
     path = tmp_path / "bare.parquet"
     df = pd.DataFrame({"L.i": ev_run["L.i"]}, index=pd.Index(ev_run.t, name="t"))
     df.to_parquet(path)
     back = emr.Result.load(path)
-    with pytest.raises(emr.EMRError, match=r"bare\.parquet.*carries no model file"):
-        back.model_graph()
+    assert back.model_data is None
+    with pytest.raises(emr.EMRError, match=r"carries no model file"):
+        graph_of(back)
     assert main(["view", str(path), "-o", str(tmp_path / "v.html")]) == 1
+    assert "bare.parquet" in capsys.readouterr().err
     assert not (tmp_path / "v.html").exists()
 
 
