@@ -110,7 +110,7 @@ def minmax_decimate(t: np.ndarray, y: np.ndarray, columns: int = COLUMNS) -> tup
     >>> t = np.arange(10.0); y = np.array([0, 5, 1, 1, -3, 2, 2, 2, 9, 0.0])
     >>> tx, yx = minmax_decimate(t, y, columns=2)
     >>> tx.tolist(), yx.tolist()
-    ([0.0, 4.0, 5.0, 9.0], [0.0, 5.0, 9.0, 0.0])
+    ([0.0, 4.0, 5.0, 9.0], [5.0, -3.0, 9.0, 0.0])
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)

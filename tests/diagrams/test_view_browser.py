@@ -279,6 +279,11 @@ def _check_speed(browser, path: Path, tries: int = 3):
     """File < 15 MB, load ≤ 2 s, slider ≥ 30 frames/s: the best of ``tries`` loads and
     measures (a machine shared with other work slows some of them down)."""
     size_mb = path.stat().st_size / 1e6
+    assert size_mb < 15.0
+    busy, cores = os.getloadavg()[0], os.cpu_count() or 1
+    if busy > 2.0 * cores:
+        # the targets are a browser's on the machine, not its share of an overloaded one
+        pytest.skip(f"the machine is too busy to time the page (load average {busy:.1f} on {cores} cores)")
     loads, rates = [], []
     for _ in range(tries):
         pg = Page(browser, path, width=1500, height=1000)
@@ -290,7 +295,6 @@ def _check_speed(browser, path: Path, tries: int = 3):
             break
     print(f"{path.name}: {size_mb:.2f} MB, loads in {min(loads):.2f} s, slider {max(rates):.0f} frames/s "
           f"(best of {len(loads)})")
-    assert size_mb < 15.0
     assert min(loads) <= 2.0
     assert max(rates) >= 30.0
 
