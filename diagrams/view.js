@@ -285,11 +285,14 @@
       }
       const u = new uPlot({ width: width, height: 170, series: series, legend: { live: true },
         scales: { x: { time: false } },
+        // uPlot draws after this call returns: the cursor is placed once its scales are set
+        hooks: { draw: [(u) => { if (u.emrPlot) placeCursor(u.emrPlot, state.run.tFrame[state.k]); }] },
         axes: [{ label: "time [s]" }, { label: `[${unit}]`, size: 70 }] }, data, div);
       const cursor = document.createElement("div");
       cursor.className = "emr-cursor";
       u.over.appendChild(cursor);
       const pl = { u: u, cursor: cursor, unit: unit, names: groups[unit] };
+      u.emrPlot = pl;
       state.plots.push(pl);
       placeCursor(pl, run.tFrame[state.k]);
     }

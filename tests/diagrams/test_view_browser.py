@@ -181,8 +181,13 @@ def test_clicking_shows_plots_with_a_cursor(browser, rlc_run, rlc_page_file):
     assert {"A", "W"} <= set(units)
     assert pg.js("document.querySelectorAll('.emr-plot canvas').length") == len(units)
     t = rlc_run.t[frame_rows(rlc_run.data.shape[0])[1200]]
+    pg.page.wait_for_timeout(100)  # uPlot draws in the next task
     cursors = pg.js("[...document.querySelectorAll('.emr-cursor')].map((c) => +c.dataset.t)")
     assert cursors and all(c == pytest.approx(t) for c in cursors)
+    # at the slider's time on the plot's axis
+    assert pg.js("""() => { const pl = window.emrView.state.plots[0];
+                   return Math.abs(parseFloat(pl.cursor.style.left) - pl.u.valToPos(%r, 'x')); }"""
+                 % float(t)) < 0.5
     # the cursor follows the slider
     pg.slide(100)
     x = pg.js("[...document.querySelectorAll('.emr-cursor')].map((c) => parseFloat(c.style.left))")
