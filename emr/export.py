@@ -141,17 +141,41 @@ def model_data(res) -> dict | None:
     """The model file (`emr.modelfile.to_dict`) of the graph that ran, for `result_meta`:
     what redraws its diagram (``emr view``) from a saved result.
 
-    A result read back gives the model it was saved with.  None when the graph cannot be
-    written as a model file (an element type that is not registered), or is not known.
+    A result read back gives the model it was saved with.  Entries of the graph's ``meta``
+    that a model file cannot hold (a study's objects) are left out, and named in the
+    model's ``meta`` under ``"not_saved"``: the model redraws and rebuilds the graph, not the
+    study around it.  None when the graph itself cannot be written (an element type that is
+    not registered), or is not known.
     """
-    from .modelfile import ModelFileError, to_dict
+    from .modelfile import ModelFileError, encode_value, to_dict
 
     if res.graph is None:
         return res._saved.model if res._saved is not None else None
+    graph = res.graph
+    kept, dropped = {}, []
+    for key, value in graph.meta.items():
+        try:
+            encode_value(value, f"meta.{key}")
+            kept[key] = value
+        except ModelFileError:
+            dropped.append(key)
+    if dropped:
+        kept["not_saved"] = dropped
     try:
-        return to_dict(res.graph)
+        return to_dict(_WithMeta(graph, kept) if dropped else graph)
     except ModelFileError:
         return None
+
+
+class _WithMeta:
+    """A graph seen with another ``meta`` (`model_data`), everything else its own."""
+
+    def __init__(self, graph, meta: dict):
+        self._graph = graph
+        self.meta = meta
+
+    def __getattr__(self, name):
+        return getattr(self._graph, name)
 
 
 def to_xarray(res, names: list[str] | None = None):

@@ -172,3 +172,15 @@ def test_result_view_shows_inline(ev_run, tmp_path):
     path = tmp_path / "r.html"
     ev_run.view(path)
     assert path.read_text(encoding="utf-8") == v.html
+
+
+def test_meta_a_model_file_cannot_hold_is_left_out_and_named(rlc_run, tmp_path):
+    meta = rlc_run.graph.meta
+    rlc_run.graph.meta = {**meta, "study": object(), "t_end": 0.05}
+    try:
+        path = rlc_run.save(tmp_path / "run.nc")
+    finally:
+        rlc_run.graph.meta = meta
+    back = emr.Result.load(path)
+    assert back.model_data["meta"] == {"t_end": 0.05, "not_saved": ["study"]}
+    assert sorted(graph_of(back).elements) == ["C", "L", "load", "src"]
