@@ -312,10 +312,10 @@
     const nodes = run.sankey.nodes.map((n) => Object.assign({}, n));
     const links = run.sankey.links.map((l) => Object.assign({}, l));
     if (!links.length) { box.textContent = "no energy flowed"; return; }
-    const W = 960, H = Math.max(260, 24 * nodes.length);
+    const W = 960, H = Math.max(260, 26 * nodes.length);
     let graph;
     try {
-      graph = d3.sankey().nodeId((d) => d.id).nodeWidth(12).nodePadding(12)
+      graph = d3.sankey().nodeId((d) => d.id).nodeWidth(12).nodePadding(14)
         .extent([[4, 8], [W - 4, H - 8]])({ nodes: nodes, links: links });
     } catch (err) {
       box.textContent = "energy flows cannot be laid out: " + err.message;
@@ -333,9 +333,13 @@
       const right = n.x0 > W / 2;
       parts.push(`<g class="emr-flow-node" data-node="${n.id}"><rect x="${n.x0}" y="${n.y0}" width="${n.x1 - n.x0}" ` +
         `height="${Math.max(1, n.y1 - n.y0)}" fill="${colour[n.kind] || "#999"}" stroke="#555" stroke-width="0.5">` +
-        `<title>${n.label}: ${fmt(n.value, "J")}</title></rect><text x="${right ? n.x0 - 4 : n.x1 + 4}" ` +
-        `y="${(n.y0 + n.y1) / 2 + 4}" font-size="11" text-anchor="${right ? "end" : "start"}">${n.label} ` +
-        `(${fmt(n.value, "J")})</text></g>`);
+        `<title>${n.label}: ${fmt(n.value, "J")}</title></rect>` +
+        // a label where the node is tall enough to carry it (an element's energy on hovering,
+        // as for the nodes too short for a label)
+        (n.y1 - n.y0 >= 11 ? `<text x="${right ? n.x0 - 4 : n.x1 + 4}" y="${(n.y0 + n.y1) / 2 + 4}" ` +
+          `font-size="11" text-anchor="${right ? "end" : "start"}" paint-order="stroke" stroke="#fff" ` +
+          `stroke-width="3">${n.kind === "element" ? n.label : n.label + " (" + fmt(n.value, "J") + ")"}</text>` : "") +
+        `</g>`);
     }
     box.innerHTML = `<svg xmlns="${SVGNS}" viewBox="0 0 ${W} ${H}" class="emr-sankey">${parts.join("")}</svg>`;
   }
