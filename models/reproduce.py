@@ -1,11 +1,13 @@
 """``emr reproduce``: rerun the studies of the reference papers.
 
-* ``emr reproduce fchev [--out DIR] [--cycle FILE] [--t-end S] [--dt S] [--method M]
+* ``emr reproduce fchev [--out DIR] [--cycle NAME|FILE] [--t-end S] [--dt S] [--method M]
   [--set KEY=VALUE ...]`` — the fuel-cell hybrid car, both speed controllers
   (`models.fchev.cli`); ``--set`` changes a plant parameter (``sc.C_0=100``,
   ``vehicle.mass=1400``) or a strategy setting (``ems.k_v_sc=0``);
-* ``emr reproduce truck --cycle FILE [--set gross_mass=16000 ...]`` — the fuel-cell
-  articulated truck (`models.truck.cli`); ``--set`` changes a field of its `TruckSpec`.
+* ``emr reproduce truck --cycle NAME|FILE [--set gross_mass=16000 ...]`` — the fuel-cell
+  articulated truck (`models.truck.cli`); ``--set`` changes a field of its `TruckSpec`,
+  ``--set strategy=paper`` its strategy's mode (section 4.1's rules alone; the default
+  ``limits`` adds the additions of `models.truck.plant.ADDITIONS`, each a ``--set`` switch).
 
 ``--params FILE`` (TOML or JSON) gives the same settings from a file, checked the same way;
 ``--set`` items apply after it.  A study whose run stops early exits with status 1.
@@ -31,14 +33,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = "Reproduce the simulations of a reference paper."
     parser.add_argument("study", choices=sorted(STUDIES), help="which paper's study to run")
     parser.add_argument("--out", default=None, help="directory for figures and summary.json")
-    parser.add_argument("--cycle", default=None, help="driving cycle CSV (time_s,speed_kmh)")
+    parser.add_argument("--cycle", default=None, metavar="NAME|FILE",
+                        help="a standard cycle (emr cycles lists them: udds, us06, nedc, ...) or a driving "
+                             "cycle CSV (time_s,speed_kmh); fchev: WLTC 3b by default")
     parser.add_argument("--t-end", type=float, default=None, help="stop after this many seconds")
     parser.add_argument("--dt", type=float, default=None, help="fixed step [s]")
     parser.add_argument("--method", default=None, help="fixed-step method: euler or rk4")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
                         help="fchev: a plant parameter (element.parameter=value, vehicle.mass=value) or a "
                              "strategy setting (ems.parameter=value); truck: a field of TruckSpec "
-                             "(gross_mass=16000); repeatable, applied after --params")
+                             "(gross_mass=16000, strategy=paper, governor=false); repeatable, applied after --params")
     parser.add_argument("--params", metavar="FILE", default=None,
                         help="the same settings from a TOML or JSON file, nested ([sc] C_0 = 100) or flat "
                              "(\"sc.C_0\" = 100); checked like --set before anything runs")
