@@ -203,9 +203,11 @@ def test_clicking_shows_plots_with_a_cursor(browser, rlc_run, rlc_page_file):
           "document.getElementById('emr-speed').dispatchEvent(new Event('change'))")
     pg.slide(0)
     pg.page.click("#emr-play")
-    pg.page.wait_for_timeout(400)
-    pg.page.click("#emr-play")
-    assert pg.js("window.emrView.state.k") > 0
+    assert pg.js("window.emrView.state.playing")
+    pg.page.wait_for_function("window.emrView.state.k > 0", timeout=10000)
+    if pg.js("window.emrView.state.playing"):
+        pg.page.click("#emr-play")
+    assert not pg.js("window.emrView.state.playing") and pg.js("window.emrView.state.k") > 0
     # the energy flows are drawn
     assert pg.js("document.querySelectorAll('#emr-sankey .emr-flow').length") >= 4
     assert not pg.errors and not pg.requests
