@@ -122,7 +122,8 @@ def result_meta(res, cols: list[str]) -> dict:
 
     ``aliases`` maps each alias among ``cols`` to the column it reads (`Result.aliases`),
     ``states`` names the states, ``links`` lists every link as `Result.links` does and
-    ``audit`` holds the rows of `Result.energy_audit` (None when the run kept none).
+    ``audit`` holds the rows of `Result.energy_audit` (None when the run kept none) and
+    ``model`` the model file of the graph that ran (`model_data`).
     JSON writes every float by its shortest exact text, so the audit reads back bit for bit.
     """
     aliases = res.aliases
@@ -132,7 +133,49 @@ def result_meta(res, cols: list[str]) -> dict:
     except EMRError:
         audit = None
     return {"format": 1, "aliases": {a: aliases[a] for a in cols if a in aliases},
-            "states": list(res.final_state()), "links": [list(x) for x in res.links()], "audit": audit}
+            "states": list(res.final_state()), "links": [list(x) for x in res.links()], "audit": audit,
+            "model": model_data(res)}
+
+
+def model_data(res) -> dict | None:
+    """The model file (`emr.modelfile.to_dict`) of the graph that ran, for `result_meta`:
+    what redraws its diagram (``emr view``) from a saved result.
+
+    A result read back gives the model it was saved with.  Entries of the graph's ``meta``
+    that a model file cannot hold (a study's objects) are left out, and named in the
+    model's ``meta`` under ``"not_saved"``: the model redraws and rebuilds the graph, not the
+    study around it.  None when the graph itself cannot be written (an element type that is
+    not registered), or is not known.
+    """
+    from .modelfile import ModelFileError, encode_value, to_dict
+
+    if res.graph is None:
+        return res._saved.model if res._saved is not None else None
+    graph = res.graph
+    kept, dropped = {}, []
+    for key, value in graph.meta.items():
+        try:
+            encode_value(value, f"meta.{key}")
+            kept[key] = value
+        except ModelFileError:
+            dropped.append(key)
+    if dropped:
+        kept["not_saved"] = dropped
+    try:
+        return to_dict(_WithMeta(graph, kept) if dropped else graph)
+    except ModelFileError:
+        return None
+
+
+class _WithMeta:
+    """A graph seen with another ``meta`` (`model_data`), everything else its own."""
+
+    def __init__(self, graph, meta: dict):
+        self._graph = graph
+        self.meta = meta
+
+    def __getattr__(self, name):
+        return getattr(self._graph, name)
 
 
 def to_xarray(res, names: list[str] | None = None):

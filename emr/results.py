@@ -420,10 +420,45 @@ class Result:
 
         Its columns, aliases, units, descriptions, run figures, states, links and energy
         audit are those of the result saved (a CSV file keeps them in ``<file>.csv.json``
-        beside it); ``graph`` is None: the graph itself is not in the file.
+        beside it); ``graph`` is None, and `model_data` holds the model file of the graph,
+        saved with it.
         """
 
         return load_result(path)
+
+    @property
+    def model_data(self) -> dict | None:
+        """The model file (`emr.modelfile.to_dict`) of the graph that ran: the live graph's,
+        or the one saved in the metadata of a result read from a file; None when the graph
+        cannot be written as a model file (an element type that is not registered) or was
+        not saved with the result.  ``emr.Graph.from_dict``-style reading
+        (`emr.modelfile.from_dict`) builds the graph again; `diagrams.view.graph_of` does.
+        """
+        from .export import model_data
+
+        return model_data(self)
+
+    def view(self, path=None, **options):
+        """The run drawn on its EMR in the browser: one self-contained HTML page.
+
+        Found through the entry point ``view`` of group ``emr.display``
+        (`diagrams.view.view_result`): power links set by a time slider, the energy audit
+        up to that time, time series on click, the energy flows of the run.  Returns an
+        object that Jupyter shows inline; with ``path`` the page is also written there.
+
+        Raises
+        ------
+        EMRError
+            No viewer is installed, or the graph is not known (a result read from a file
+            saved without its model: `model_data` is None).
+        """
+        from importlib.metadata import entry_points
+
+        eps = [ep for ep in entry_points(group="emr.display") if ep.name == "view"]
+        if not eps:
+            raise EMRError(f"result of graph '{self.graph_name}': no viewer registered as entry point 'view' of "
+                           "group 'emr.display'; install emr with its diagrams package")
+        return eps[0].load()(self, path, **options)
 
     def summary(self) -> str:
         """A few lines: solver, steps, wall time, final states."""
@@ -464,6 +499,7 @@ class _Saved:
     states: list[str]
     links: list
     audit: list | None
+    model: dict | None = None        # the model file of the graph that ran (emr.export.model_data)
 
     @property
     def index(self) -> dict[str, int]:
@@ -502,7 +538,7 @@ def load_result(path):
     desc = dict(attrs.get("descriptions") or {})
     res._saved = _Saved(Path(path), attrs.get("graph", ""), ["t"] + cols, aliases, units, desc,
                         [q for q in meta.get("states", []) if q in df.columns],
-                        [tuple(x) for x in meta.get("links", [])], meta.get("audit"))
+                        [tuple(x) for x in meta.get("links", [])], meta.get("audit"), meta.get("model"))
     return res
 
 
