@@ -41,8 +41,9 @@ the pools as they would in time.
 """
 from __future__ import annotations
 
-import math
+import copy
 import functools
+import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 
@@ -50,6 +51,8 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 from emr.errors import EMRError
+from emr.export import audit_names
+from emr.results import Result
 from emr.study import connect
 
 from ..cycles import DrivingCycle
@@ -72,20 +75,65 @@ BUS_BALANCE = 0.01
 
 
 # --- profiles -----------------------------------------------------------------------------------
-def cwtvc_leg(cycle: DrivingCycle, distance_km: float) -> DrivingCycle:
-    """``cycle`` repeated, cut at its first standstill at or past ``distance_km``."""
+#: Standstill held at the end of a leg's profile, so that the vehicle stops within it [s].
+END_HOLD_S = 10.0
+#: A leg is at its node when the distance left is below this [m].
+NODE_TOLERANCE_M = 1.0
+#: Top-up runs a leg may take to reach its node before it is reported short of it.
+MAX_TOP_UPS = 25
+
+
+def stop_at(v0: float, s: float, a: float, v_cap: float) -> tuple[list[float], list[float]]:
+    """Times from 0 [s] and speeds [m/s]: from ``v0`` to a standstill exactly ``s`` metres on.
+
+    Accelerate at ``a`` to the peak :math:`v_p = \\min(\\max(v_{cap}, v_0), \\sqrt{(2 a s + v_0^2)/2})`,
+    cruise at it when it is capped, brake at ``a``; from a speed that cannot stop within
+    ``s`` at ``a``, brake at :math:`v_0^2 / 2s`.  The speed is piecewise linear, so its
+    trapezoid integral is exactly ``s``.
+    """
+    if v0 > 0 and v0 * v0 / (2.0 * a) >= s:
+        return [0.0, 2.0 * s / v0], [v0, 0.0]
+    vp = min(max(v_cap, v0), math.sqrt((2.0 * a * s + v0 * v0) / 2.0))
+    cruise = (s - (vp * vp - v0 * v0) / (2.0 * a) - vp * vp / (2.0 * a)) / vp
+    t, v = [0.0], [v0]
+    if vp > v0:
+        t.append((vp - v0) / a)
+        v.append(vp)
+    if cruise > 1e-9:
+        t.append(t[-1] + cruise)
+        v.append(vp)
+    t.append(t[-1] + vp / a)
+    v.append(0.0)
+    return t, v
+
+
+def to_node(cycle: DrivingCycle, distance_km: float, accel_ms2: float) -> DrivingCycle:
+    """``cycle`` repeated until it reaches ``distance_km``, where it brakes to stop at the node.
+
+    From the last sample from which braking at ``accel_ms2`` still stops short of the node,
+    the profile goes on with `stop_at` (no faster than the cycle's next sample) and stands
+    still `END_HOLD_S` at the node: it covers ``distance_km`` exactly.
+    """
     one = cycle.distance_km
     if one <= 0:
         raise EMRError(f"cycle '{cycle.name}' covers no distance")
     n = max(1, math.ceil(distance_km / one)) + 1
     T = float(cycle.time_s[-1] - cycle.time_s[0])
     t = np.concatenate([cycle.time_s[:-1] - cycle.time_s[0] + k * T for k in range(n)] + [[n * T]])
-    v = np.concatenate([cycle.speed_kmh[:-1]] * n + [[cycle.speed_kmh[-1]]])
-    x = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / 3.6 * np.diff(t)))) / 1e3
-    k = int(np.searchsorted(x, distance_km))
-    stops = np.nonzero((v <= 0.0) & (np.arange(v.size) >= k))[0]
-    end = int(stops[0]) if stops.size else v.size - 1
-    return DrivingCycle(f"{cycle.name} to {distance_km:g} km", t[:end + 1], v[:end + 1])
+    v = np.concatenate([cycle.speed_kmh[:-1]] * n + [[cycle.speed_kmh[-1]]]) / 3.6
+    x = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+    d = distance_km * 1e3
+    k = int(np.argmax(x + v * v / (2.0 * accel_ms2) >= d))   # the first sample braking from which passes the node
+    j = k - 1
+    ts, vs = stop_at(float(v[j]), d - float(x[j]), accel_ms2, max(float(v[j]), float(v[k])))
+    tt = np.concatenate((t[:j + 1], t[j] + np.array(ts[1:]), [t[j] + ts[-1] + END_HOLD_S]))
+    vv = np.concatenate((v[:j + 1], vs[1:], [0.0])) * 3.6
+    return DrivingCycle(f"{cycle.name} to {distance_km:g} km", tt, vv)
+
+
+def cwtvc_leg(cycle: DrivingCycle, distance_km: float, accel_ms2: float = 0.4) -> DrivingCycle:
+    """The C-WTVC profile of a leg: ``cycle`` repeated to the node (`to_node`)."""
+    return to_node(cycle, distance_km, accel_ms2)
 
 
 def motorway_leg(distance_km: float, profile: Profile) -> DrivingCycle:
@@ -97,14 +145,11 @@ def motorway_leg(distance_km: float, profile: Profile) -> DrivingCycle:
     pieces = [every] * (n - 1) + [distance_km - every * (n - 1)]
     t, s = [0.0, 5.0], [0.0, 0.0]
     for k, length in enumerate(pieces):
-        d = length * 1e3
-        vp = min(v, math.sqrt(a * d))            # the peak if the piece is too short to cruise
-        ta = vp / a
-        tc = (d - vp * ta) / vp
+        ts, vs = stop_at(0.0, length * 1e3, a, v)
         t0 = t[-1]
-        t += [t0 + ta, t0 + ta + tc, t0 + 2 * ta + tc]
-        s += [vp * 3.6, vp * 3.6, 0.0]
-        pause = profile.stop_s if k < len(pieces) - 1 else 5.0
+        t += [t0 + x for x in ts[1:]]
+        s += [x * 3.6 for x in vs[1:]]
+        pause = profile.stop_s if k < len(pieces) - 1 else END_HOLD_S
         t.append(t[-1] + max(pause, 1.0))
         s.append(0.0)
     keep = np.concatenate(([True], np.diff(t) > 1e-9))
@@ -112,14 +157,16 @@ def motorway_leg(distance_km: float, profile: Profile) -> DrivingCycle:
                         np.array(s)[keep])
 
 
-def leg_profile(route: Route, k: int, cycle: DrivingCycle | None) -> DrivingCycle:
+def leg_profile(route: Route, k: int, cycle: DrivingCycle | None, distance_km: float | None = None) -> DrivingCycle:
+    """The profile of leg ``k`` to its node, or of its last ``distance_km`` (a top-up, by the same rule)."""
     leg = route.legs[k]
+    km = leg.distance_km if distance_km is None else distance_km
     if leg.profile.kind == "motorway":
-        return motorway_leg(leg.distance_km, leg.profile)
+        return motorway_leg(km, leg.profile)
     if cycle is None:
         raise EMRError(f"route '{route.name}': legs[{k}] ({leg.from_} → {leg.to}) follows the C-WTVC: give its "
                        "table with --cycle FILE (it is not distributed with the project)")
-    return cwtvc_leg(cycle, leg.distance_km)
+    return cwtvc_leg(cycle, km, leg.profile.accel_ms2)
 
 
 # --- state ----------------------------------------------------------------------------------------
@@ -171,7 +218,9 @@ class LegRecord:
     bsoc: tuple[float, float] | None
     usoc: tuple[float, float]
     fc_degradation_pct: float
+    #: The leg's time over its profile's: what the truck took longer to reach the node [s].
     time_behind_s: float
+    #: Distance still to drive to the node when the profile's time ran out [m].
     distance_behind_m: float
     time_limited_s: float
     energy_balance_max_rel_error: float
@@ -180,6 +229,8 @@ class LegRecord:
     #: stores nothing when its loop is static: the sources must have given what it passed on).
     bus_balance: float = 0.0
     friction_kj: float = 0.0
+    #: Runs that continued the leg past its profile's time, to the node (`run_leg`).
+    top_ups: int = 0
     valid: bool = True
     trace: dict = field(default_factory=dict, repr=False)
 
@@ -221,25 +272,35 @@ class Day:
                 "pools": {n: [asdict(t) for t in ts] for n, ts in self.pools.items()}}
 
     def table(self) -> str:
-        head = (f"{'tractor':<8}{'leg':<22}{'config':<13}{'km':>7}{'H2 g':>9}{'bat Ah':>8}{'Aheff':>8}"
-                f"{'BSOC':>13}{'FC deg %':>10}{'behind s':>9}")
+        """The per-leg table: distance asked and driven, hydrogen, battery, time over the profile."""
+        head = (f"{'tractor':<8}{'leg':<22}{'config':<10}{'km asked':>9}{'km driven':>10}{'H2 g':>9}{'bat Ah':>8}"
+                f"{'Aheff':>8}{'BSOC':>13}{'FC deg %':>10}{'behind s':>9}{'top-ups':>8}")
         rows = [head]
         for g in self.legs:
             bsoc = f"{g.bsoc[0]:.3f}→{g.bsoc[1]:.3f}" if g.bsoc else "–"
-            rows.append(f"{g.tractor:<8}{(g.start + ' → ' + g.end)[:21]:<22}{g.configuration:<13}"
-                        f"{g.driven_km:>7.1f}{g.h2_g:>9.0f}{g.battery_ah:>8.1f}{g.battery_aheff_ah:>8.1f}"
-                        f"{bsoc:>13}{g.fc_degradation_pct:>10.4f}{max(g.time_behind_s, 0.0):>9.0f}"
+            rows.append(f"{g.tractor:<8}{(g.start + ' → ' + g.end)[:21]:<22}{g.configuration:<10}"
+                        f"{g.distance_km:>9.1f}{g.driven_km:>10.1f}{g.h2_g:>9.0f}{g.battery_ah:>8.1f}"
+                        f"{g.battery_aheff_ah:>8.1f}{bsoc:>13}{g.fc_degradation_pct:>10.4f}"
+                        f"{max(g.time_behind_s, 0.0):>9.0f}{g.top_ups:>8d}"
                         + ("" if g.valid else "  not valid (bus lost)"))
         return "\n".join(rows)
 
 
 # --- one leg ----------------------------------------------------------------------------------------
 def run_leg(profile: DrivingCycle, tractor: TractorState, spec: TruckSpec, *, dt: float | None = None,
-            coarse: bool = True):
-    """One closed-loop run of ``tractor`` (and its trailer) over ``profile``; returns (result, cfg, spec).
+            coarse: bool = True, distance_km: float | None = None, top_up=None, grade=None):
+    """Closed-loop run of ``tractor`` (and its trailer) over ``profile`` to its node.
 
-    ``coarse``: the coarse mode (`models.truck.control.coarse`) at ``dt`` = `COARSE_DT`, else
-    the closed loop as derived at the study's fine step `FINE_DT` (``dt`` overrides either).
+    Returns (result, cfg, spec, top_ups).  ``coarse``: the coarse mode
+    (`models.truck.control.coarse`) at ``dt`` = `COARSE_DT`, else the closed loop as derived
+    at the study's fine step `FINE_DT` (``dt`` overrides either).
+
+    The leg is driven until ``distance_km`` is covered: where the vehicle fell behind its
+    profile (the governor holds it to what the sources give), the run goes on from where it
+    stopped over ``top_up(km_left)`` — the leg's profile rule for the distance left, ending
+    at the node — until less than `NODE_TOLERANCE_M` is left.  The runs continue one
+    another (states, strategy, the energy audit's integrals) and are joined into one
+    result.  Without ``distance_km`` the run ends with the profile.
     """
     dt = dt or (COARSE_DT if coarse else FINE_DT)
     tl = tractor.trailer
@@ -254,14 +315,67 @@ def run_leg(profile: DrivingCycle, tractor: TractorState, spec: TruckSpec, *, dt
     if coarse:
         g = coarse_loop(g)
     sim = g.compile(dt=dt, method="euler")
-    t_end = float(profile.time_s[-1])
+    log_dt = max(LEG_LOG_DT, dt)
     # a whole number of steps
-    t_end = round(t_end / dt) * dt
-    res = sim.run(t_end, inputs, t_start=0.0, log_dt=max(LEG_LOG_DT, dt))
-    return res, cfg, leg_spec
+    res = sim.run(round(float(profile.time_s[-1]) / dt) * dt, inputs, t_start=0.0, log_dt=log_dt)
+    parts = [res]
+    if distance_km is not None and top_up is not None:
+        left = distance_km * 1e3 - _driven_m(res)
+        while left > NODE_TOLERANCE_M and len(parts) <= MAX_TOP_UPS:
+            piece = top_up(left / 1e3)
+            t0 = float(parts[-1].t[-1])
+            r = sim.run(round((t0 + float(piece.time_s[-1])) / dt) * dt, _shifted(inputs, profile, piece, t0),
+                        initial=parts[-1], log_dt=log_dt)
+            parts.append(r)
+            left -= _driven_m(r)
+    out = _joined(parts)
+    # where the profile left the vehicle: its time, and the distance to the node then
+    out.info.update(profile_end_s=float(res.t[-1]),
+                    short_at_profile_end_m=(distance_km * 1e3 - _driven_m(res)) if distance_km else 0.0)
+    return out, cfg, leg_spec, len(parts) - 1
 
 
-def _record(name, k, route, profile, res, cfg, spec, tractor: TractorState, h2_before) -> LegRecord:
+def _driven_m(res) -> float:
+    return float(trapezoid(res["chassis.v"], res.t))
+
+
+def _shifted(inputs: dict, profile: DrivingCycle, piece: DrivingCycle, t0: float) -> dict:
+    # the inputs that are the profile (now, and one strategy sample ahead), replaced by the
+    # piece from t0 on; the others unchanged
+    out = dict(inputs)
+    n = profile.time_s.size
+    for key, val in inputs.items():
+        if isinstance(val, tuple) and len(val) == 2 and np.shape(val[0]) == (n,):
+            lead = float(val[0][0]) - float(profile.time_s[0])
+            out[key] = (np.asarray(piece.time_s) + t0 + lead, np.asarray(piece.speed_ms))
+    return out
+
+
+def _joined(parts: list) -> Result:
+    """Continued runs as one result: rows after the first part's, audit integrals accumulated."""
+    if len(parts) == 1:
+        return parts[0]
+    first = parts[0]
+    names = first.names
+    audit = [names.index(n) for n in audit_names(first)]
+    rows = [first.data]
+    offset = first.data[-1, audit].copy()
+    for r in parts[1:]:
+        d = r.data[1:].copy() if np.isclose(r.t[0], rows[-1][-1, 0]) else r.data.copy()
+        d[:, audit] += offset
+        offset = d[-1, audit].copy()
+        rows.append(d)
+    info = dict(first.info)
+    for k in ("wall_s", "steps"):
+        if k in info:
+            info[k] = sum(r.info.get(k, 0) for r in parts)
+    out = copy.copy(first)
+    out.data, out.info = np.vstack(rows), info
+    out.saturations = [s for r in parts for s in r.saturations]
+    return out
+
+
+def _record(name, k, route, profile, res, cfg, spec, tractor: TractorState, h2_before, top_ups=0) -> LegRecord:
     m = metrics_of(res, cfg, spec)
     t = res.t
     h2_g = res.final("fc.m_h2") - float(res["fc.m_h2"][0])
@@ -283,7 +397,8 @@ def _record(name, k, route, profile, res, cfg, spec, tractor: TractorState, h2_b
         battery_ah=bat_ah, battery_aheff_ah=float(m.get("battery_aheff_ah", 0.0)),
         bsoc=(float(res["bat.soc"][0]), res.final("bat.soc")) if cfg.battery else None,
         usoc=(float(res["uc.usoc"][0]), res.final("uc.usoc")), fc_degradation_pct=float(m["fc_degradation_pct"]),
-        time_behind_s=float(m["time_behind_s"]), distance_behind_m=float(m["distance_behind_m"]),
+        time_behind_s=float(t[-1] - t[0]) - res.info.get("profile_end_s", float(t[-1] - t[0])),
+        distance_behind_m=float(res.info.get("short_at_profile_end_m", m["distance_behind_m"])), top_ups=top_ups,
         time_limited_s=float(m["time_limited_s"]),
         energy_balance_max_rel_error=float(m["energy_balance_max_rel_error"]),
         bus_voltage_range_v=(float(np.min(res["C_bus.u"])), float(np.max(res["C_bus.u"]))),
@@ -307,10 +422,12 @@ class LegRun:
 
 
 def drive_leg(name: str, k: int, route: Route, profile: DrivingCycle, tractor: TractorState, spec: TruckSpec,
-              dt: float | None = None, coarse: bool = True) -> LegRun:
-    """Run leg ``k`` of ``route`` for tractor ``name`` (`run_leg`) and keep what the day needs."""
-    res, cfg, leg_spec = run_leg(profile, tractor, spec, dt=dt, coarse=coarse)
-    rec = _record(name, k, route, profile, res, cfg, leg_spec, tractor, tractor.h2_kg)
+              dt: float | None = None, coarse: bool = True, cycle: DrivingCycle | None = None) -> LegRun:
+    """Run leg ``k`` of ``route`` for tractor ``name`` to its node (`run_leg`); keep what the day needs."""
+    res, cfg, leg_spec, top_ups = run_leg(profile, tractor, spec, dt=dt, coarse=coarse,
+                                          distance_km=route.legs[k].distance_km,
+                                          top_up=functools.partial(leg_profile, route, k, cycle))
+    rec = _record(name, k, route, profile, res, cfg, leg_spec, tractor, tractor.h2_kg, top_ups)
     return LegRun(rec, np.array(res.t), np.array(res["chassis.v"]), (res["fc.m_h2"] - res["fc.m_h2"][0]) / 1e3,
                   np.array(res["uc.usoc"]), res.final("bat.soc") if cfg.battery else None)
 
@@ -459,7 +576,7 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
     elif scheduler not in (None, "threads"):
         client, cluster = connect(scheduler, workers)
     try:
-        _drive_fleet(route, fleet, pools, profiles, spec, dt, coarse, workers, client, records, events)
+        _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers, client, records, events)
     finally:
         if client is not None and client is not scheduler:
             client.close()
@@ -475,14 +592,15 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
     return Day(route, records, sorted(events, key=lambda e: e.time_s), pools, fleet)
 
 
-def _drive_fleet(route, fleet, pools, profiles, spec, dt, coarse, workers, client, records, events) -> None:
+def _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers, client, records, events) -> None:
     # leg by leg: the node decisions in the order of arrival, then the legs of the fleet at once
     for j in range(len(route.legs)):
         # node decisions in the order of arrival
         for tr in sorted((t for t in fleet if not t.stopped), key=lambda t: t.clock_s):
             _at_node(tr, j, route, pools, spec, events)
         active = [t for t in fleet if not t.stopped]
-        tasks = [functools.partial(drive_leg, tr.name, j, route, profiles[j], tr, spec, dt, coarse) for tr in active]
+        tasks = [functools.partial(drive_leg, tr.name, j, route, profiles[j], tr, spec, dt, coarse, cycle)
+                 for tr in active]
         for tr, run in zip(active, _run_all(tasks, client, workers)):
             h2_before = tr.h2_kg
             rec = run.record
@@ -505,6 +623,14 @@ def _drive_fleet(route, fleet, pools, profiles, spec, dt, coarse, workers, clien
                 tr.stopped = True
                 rec.valid = False
                 continue
+            short = rec.distance_km - rec.driven_km
+            if short * 1e3 > NODE_TOLERANCE_M:
+                # the truck did not reach the node (a vehicle that no longer moves): say so
+                events.append(Event(tr.name, tr.clock_s + rec.duration_s, route.legs[j].from_,
+                                    f"the leg to '{route.legs[j].to}' ended {short:.3f} km short of its node after "
+                                    f"{rec.top_ups} runs past its profile's time ({rec.driven_km:.3f} of "
+                                    f"{rec.distance_km:g} km driven): the day ends there", True))
+                tr.stopped = True
             if used > h2_before:
                 # where the tank ran dry
                 k = int(np.searchsorted(run.h2_used_kg, h2_before))

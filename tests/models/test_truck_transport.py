@@ -133,8 +133,11 @@ def test_profiles_cover_the_leg():
     assert m.speed_kmh[0] == 0.0 and m.speed_kmh[-1] == 0.0 and m.max_speed_kmh == pytest.approx(60.0)
     from models.cycles import wltc_class3b
 
-    c = cwtvc_leg(wltc_class3b(), 30.0)
-    assert 30.0 <= c.distance_km < 30.0 + wltc_class3b().distance_km and c.speed_kmh[-1] == 0.0
+    for km in (0.05, 30.0, 47.3):
+        # the cycle repeated, braking at the node: exactly the leg's distance, at a standstill
+        c = cwtvc_leg(wltc_class3b(), km)
+        assert c.distance_km == pytest.approx(km, rel=1e-9) and c.speed_kmh[-1] == 0.0
+        assert c.max_speed_kmh <= wltc_class3b().max_speed_kmh + 1e-9
 
 
 def test_transport_command_reports_a_bad_route(tmp_path, capsys):
