@@ -109,10 +109,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from emr import Graph, ParameterError, register
-from emr.library import (Capacitor, Chassis, Chopper, DCBus, FrictionBrake, Gearbox, Inductor, RoadLoad, Wheel,
+from emr.library import (Capacitor, Chassis, Chopper, DCBus, FrictionBrake, Gearbox, Inductor, Wheel,
                          WheelCoupling)
 
-from .components import BusDistribution, HubMotorDrive, LithiumPack, PEMStack, UltracapacitorPack
+from .components import BusDistribution, GradedRoad, HubMotorDrive, LithiumPack, PEMStack, UltracapacitorPack
 
 GRAVITY = 9.81
 
@@ -310,7 +310,8 @@ def build_plant(cfg: Configuration = Configuration(), spec: TruckSpec | None = N
         g.connect(bus.port("out"), c_bus.port("in"))
     total = spec.m_tractor + m_trailer
     chassis = Chassis("chassis", mass=spec.m_tractor)
-    road = RoadLoad("road", mass=total, rolling=spec.rolling, drag_coefficient=spec.drag,
+    # the road: eq. (28) with the grade under the vehicle as the input road.grade (0: flat)
+    road = GradedRoad("road", mass=total, rolling=spec.rolling, drag_coefficient=spec.drag,
                     frontal_area=spec.frontal_area, air_density=spec.air_density, gravity=GRAVITY)
 
     def line(unit):
@@ -356,11 +357,12 @@ def build_plant(cfg: Configuration = Configuration(), spec: TruckSpec | None = N
 
 
 # --- the cycle's demand (backward calculation, for the strategy's averages) -------------------
-def cycle_demand(cycle, spec: TruckSpec | None = None, trailer_mass: float | None = None):
+def cycle_demand(cycle, spec: TruckSpec | None = None, trailer_mass: float | None = None, grade=None):
     """Bus power the drives need to follow ``cycle`` exactly (backward, quasi-static).
 
     .. math::
-        F = m\\dot v + m g C_r + \\tfrac12\\rho C_d A v^2,\\qquad
+        F = m\\dot v + m g (C_r \\cos\\theta + \\sin\\theta) + \\tfrac12\\rho C_d A v^2,\\quad
+        \\theta = \\arctan G,\\qquad
         P_{req} = \\begin{cases} F v / \\eta & F v \\ge 0 \\\\ F v\\,\\eta & F v < 0\\end{cases}
 
     Parameters
@@ -369,6 +371,8 @@ def cycle_demand(cycle, spec: TruckSpec | None = None, trailer_mass: float | Non
         The speed trace.
     trailer_mass : float, optional
         Mass of the trailer [kg]; the loaded trailer by default, 0 for the tractor alone.
+    grade : array_like, optional
+        Road grade :math:`G = \\tan\\theta` at each sample of ``cycle`` [-]; flat by default.
 
     Returns
     -------
@@ -379,8 +383,9 @@ def cycle_demand(cycle, spec: TruckSpec | None = None, trailer_mass: float | Non
     m = spec.m_tractor + (spec.m_trailer_loaded if trailer_mass is None else trailer_mass)
     v = cycle.speed_ms
     a = cycle.acceleration()
-    f = m * a + m * GRAVITY * spec.rolling * np.tanh(v / 0.01) + 0.5 * spec.air_density * spec.drag \
-        * spec.frontal_area * v * v
+    theta = np.arctan(np.zeros_like(v) if grade is None else np.asarray(grade, float))
+    f = m * a + m * GRAVITY * (spec.rolling * np.cos(theta) * np.tanh(v / 0.01) + np.sin(theta)) \
+        + 0.5 * spec.air_density * spec.drag * spec.frontal_area * v * v
     pw = f * v
     eta = spec.drive_efficiency
     return np.asarray(cycle.time_s, float), np.where(pw >= 0.0, pw / eta, pw * eta)

@@ -50,6 +50,7 @@ import tomllib
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from emr.errors import EMRError
@@ -121,6 +122,47 @@ class Leg(_Model):
     to: str = Field(description="node the leg ends at")
     distance_km: float = Field(gt=0, description="length of the leg [km]")
     profile: Profile = Field(description="driving profile")
+    grade: tuple[tuple[float, float], ...] = Field(
+        (), description="grade profile along the leg: [km from the leg's start, grade tan θ (rise over run, "
+                        "positive uphill)] pairs, each grade holding from its km to the next one's; flat where none "
+                        "is given [km, -]")
+
+    @model_validator(mode="after")
+    def _grade(self):
+        kms = [k for k, _ in self.grade]
+        if any(b <= a for a, b in zip(kms, kms[1:])):
+            raise ValueError(f"the grade profile's km must increase along the leg, got {kms}")
+        if kms and not (0.0 <= kms[0] and kms[-1] < self.distance_km):
+            raise ValueError(f"the grade profile's km must lie in [0, {self.distance_km:g}) (the leg), got {kms}")
+        bad = [g for _, g in self.grade if abs(g) > 0.3]
+        if bad:
+            raise ValueError(f"grade {bad[0]:g} is steeper than 30 % (a road's grade is tan θ, not degrees)")
+        return self
+
+    def grade_at(self, x_m) -> np.ndarray:
+        """The grade [-] at distances ``x_m`` from the leg's start [m] (0 before the first point)."""
+        x = np.asarray(x_m, float)
+        if not self.grade:
+            return np.zeros_like(x)
+        kms = np.array([k for k, _ in self.grade]) * 1e3
+        gs = np.array([0.0] + [g for _, g in self.grade])
+        return gs[np.searchsorted(kms, x, side="right")]
+
+    def reversed(self) -> "Leg":
+        """The same stretch driven the other way: the grade mirrored and of opposite sign."""
+        d = self.distance_km
+        pts = list(self.grade)
+        back = []
+        for i in range(len(pts) - 1, -1, -1):
+            end = pts[i + 1][0] if i + 1 < len(pts) else d
+            if end < d:
+                back.append((d - end, -pts[i][1]))
+            elif -pts[i][1] != 0.0:
+                back.append((0.0, -pts[i][1]))
+        if pts and pts[0][0] > 0.0:
+            back.append((d - pts[0][0], 0.0))
+        return Leg.model_validate({"from": self.to, "to": self.from_, "distance_km": d, "profile": self.profile,
+                                   "grade": sorted(back)})
 
 
 class Tractor(_Model):

@@ -81,6 +81,10 @@ END_HOLD_S = 10.0
 NODE_TOLERANCE_M = 1.0
 #: Top-up runs a leg may take to reach its node before it is reported short of it.
 MAX_TOP_UPS = 25
+#: Passes of a graded leg, each mapping the grade onto time by the previous pass's positions.
+GRADE_PASSES = 4
+#: A graded leg's positions agree from one pass to the next within this [m].
+GRADE_TOLERANCE_M = 5.0
 
 
 def stop_at(v0: float, s: float, a: float, v_cap: float) -> tuple[list[float], list[float]]:
@@ -301,6 +305,13 @@ def run_leg(profile: DrivingCycle, tractor: TractorState, spec: TruckSpec, *, dt
     at the node — until less than `NODE_TOLERANCE_M` is left.  The runs continue one
     another (states, strategy, the energy audit's integrals) and are joined into one
     result.  Without ``distance_km`` the run ends with the profile.
+
+    ``grade(x_m)`` is the road's grade at distances from the leg's start (`Leg.grade_at`):
+    it reaches the road load (input ``road.grade``, `models.truck.components.GradedRoad`)
+    and the demand the strategy's averages are designed from.  Its time table follows the
+    vehicle: first where the profile would put it, then, pass after pass (at most
+    `GRADE_PASSES`), where the previous pass's vehicle was, until the positions agree within
+    `GRADE_TOLERANCE_M`.
     """
     dt = dt or (COARSE_DT if coarse else FINE_DT)
     tl = tractor.trailer
@@ -310,29 +321,64 @@ def run_leg(profile: DrivingCycle, tractor: TractorState, spec: TruckSpec, *, dt
                                        "initial_bsoc": tl.soc if tl is not None and tl.battery else
                                        spec.initial_bsoc})
     m_tl = (tl.mass_kg if tl.mass_kg is not None else spec.m_trailer_loaded) if tl else 0.0
-    t, p = cycle_demand(profile, leg_spec, m_tl)
+    x_profile = _positions(profile.time_s, profile.speed_ms)
+    t, p = cycle_demand(profile, leg_spec, m_tl, None if grade is None else grade(x_profile))
     g, inputs = controlled(cfg, leg_spec, profile, t=t, p_req=p)
     if coarse:
         g = coarse_loop(g)
     sim = g.compile(dt=dt, method="euler")
     log_dt = max(LEG_LOG_DT, dt)
-    # a whole number of steps
-    res = sim.run(round(float(profile.time_s[-1]) / dt) * dt, inputs, t_start=0.0, log_dt=log_dt)
-    parts = [res]
-    if distance_km is not None and top_up is not None:
-        left = distance_km * 1e3 - _driven_m(res)
-        while left > NODE_TOLERANCE_M and len(parts) <= MAX_TOP_UPS:
-            piece = top_up(left / 1e3)
-            t0 = float(parts[-1].t[-1])
-            r = sim.run(round((t0 + float(piece.time_s[-1])) / dt) * dt, _shifted(inputs, profile, piece, t0),
-                        initial=parts[-1], log_dt=log_dt)
-            parts.append(r)
-            left -= _driven_m(r)
-    out = _joined(parts)
+    where = None               # (t, x) of the vehicle in the previous pass
+    for _ in range(GRADE_PASSES if grade is not None else 1):
+        parts = _drive_to_node(sim, inputs, profile, dt, log_dt, distance_km, top_up, grade, where)
+        out = _joined(parts)
+        x = _positions(out.t, out["chassis.v"])
+        if where is not None and np.max(np.abs(x - np.interp(out.t, *where))) < GRADE_TOLERANCE_M:
+            break
+        where = (out.t, x)
+    res = parts[0]
     # where the profile left the vehicle: its time, and the distance to the node then
     out.info.update(profile_end_s=float(res.t[-1]),
                     short_at_profile_end_m=(distance_km * 1e3 - _driven_m(res)) if distance_km else 0.0)
     return out, cfg, leg_spec, len(parts) - 1
+
+
+def _positions(t, v) -> np.ndarray:
+    t, v = np.asarray(t, float), np.asarray(v, float)
+    return np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+
+
+def _grade_input(grade, t0: float, t_end: float, x0: float, piece: DrivingCycle, where) -> dict:
+    # the grade under the vehicle on a 1 s grid: where the previous pass had it, or where
+    # the piece's profile would put it from x0 on
+    tg = np.append(np.arange(t0, t_end, 1.0), t_end)
+    if where is not None:
+        x = np.interp(tg, *where)
+    else:
+        tp = np.asarray(piece.time_s) + t0
+        x = x0 + _positions(tg, np.interp(tg, tp, np.asarray(piece.speed_ms)))
+    return {"road.grade": (tg, grade(x))}
+
+
+def _drive_to_node(sim, inputs, profile, dt, log_dt, distance_km, top_up, grade, where) -> list:
+    t_end = round(float(profile.time_s[-1]) / dt) * dt
+    ins = dict(inputs)
+    if grade is not None:
+        ins.update(_grade_input(grade, 0.0, t_end, 0.0, profile, where))
+    parts = [sim.run(t_end, ins, t_start=0.0, log_dt=log_dt)]
+    if distance_km is None or top_up is None:
+        return parts
+    done = _driven_m(parts[0])
+    while distance_km * 1e3 - done > NODE_TOLERANCE_M and len(parts) <= MAX_TOP_UPS:
+        piece = top_up((distance_km * 1e3 - done) / 1e3)
+        t0 = float(parts[-1].t[-1])
+        t_end = round((t0 + float(piece.time_s[-1])) / dt) * dt
+        ins = _shifted(inputs, profile, piece, t0)
+        if grade is not None:
+            ins.update(_grade_input(grade, t0, t_end, done, piece, where))
+        parts.append(sim.run(t_end, ins, initial=parts[-1], log_dt=log_dt))
+        done += _driven_m(parts[-1])
+    return parts
 
 
 def _driven_m(res) -> float:
@@ -345,8 +391,10 @@ def _shifted(inputs: dict, profile: DrivingCycle, piece: DrivingCycle, t0: float
     out = dict(inputs)
     n = profile.time_s.size
     for key, val in inputs.items():
-        if isinstance(val, tuple) and len(val) == 2 and np.shape(val[0]) == (n,):
-            lead = float(val[0][0]) - float(profile.time_s[0])
+        if not (isinstance(val, tuple) and len(val) == 2 and np.shape(val[0]) == (n,)):
+            continue
+        lead = float(val[0][0]) - float(profile.time_s[0])
+        if np.allclose(np.asarray(val[0]) - lead, profile.time_s):
             out[key] = (np.asarray(piece.time_s) + t0 + lead, np.asarray(piece.speed_ms))
     return out
 
@@ -426,7 +474,8 @@ def drive_leg(name: str, k: int, route: Route, profile: DrivingCycle, tractor: T
     """Run leg ``k`` of ``route`` for tractor ``name`` to its node (`run_leg`); keep what the day needs."""
     res, cfg, leg_spec, top_ups = run_leg(profile, tractor, spec, dt=dt, coarse=coarse,
                                           distance_km=route.legs[k].distance_km,
-                                          top_up=functools.partial(leg_profile, route, k, cycle))
+                                          top_up=functools.partial(leg_profile, route, k, cycle),
+                                          grade=route.legs[k].grade_at if route.legs[k].grade else None)
     rec = _record(name, k, route, profile, res, cfg, leg_spec, tractor, tractor.h2_kg, top_ups)
     return LegRun(rec, np.array(res.t), np.array(res["chassis.v"]), (res["fc.m_h2"] - res["fc.m_h2"][0]) / 1e3,
                   np.array(res["uc.usoc"]), res.final("bat.soc") if cfg.battery else None)
