@@ -71,7 +71,9 @@ class Trailer(_Model):
     battery: bool = Field(True, description="the trailer carries the power battery of Table 6")
     soc: float | None = Field(None, ge=0, le=1, description="battery SOC at the start of the day [-]")
     mass_kg: float | None = Field(None, gt=0, description="trailer mass with freight [kg]; the loaded trailer of "
-                                                          "Table 3 (12 100 kg) by default")
+                                                          "Table 3 (12 100 kg) by default, for an ordinary trailer "
+                                                          "too (assumption: its freight makes up for the battery "
+                                                          "it does not carry)")
 
     @model_validator(mode="after")
     def _soc(self):
@@ -93,7 +95,12 @@ class Node(_Model):
         "charged", description="what the freight asks at this node: hook charged battery trailers where they "
                                "wait, hook ordinary trailers, or keep the trailer")
     optional: bool = Field(False, description="the tractor may pass this area when hydrogen and battery allow")
-    dwell_min: float = Field(30.0, ge=0, description="time of a stop (sorting, hooking, refuelling) [min]")
+    dwell_min: float = Field(30.0, ge=0, description="time of a stop (sorting, hooking, refuelling) [min]; "
+                                                     "assumption")
+    charge_towed: Literal["dwell", "full", "no"] = Field(
+        "dwell", description="the towed trailer's battery at a stop with chargers: charged during the stop "
+                             "('dwell'), charged to BSOCmax with the stop lasting as long as that takes ('full', "
+                             "the paper's 'battery recharging' as a way to refuel), or not charged")
 
 
 class Profile(_Model):
@@ -174,10 +181,13 @@ class Tractor(_Model):
     usoc: float = Field(0.7, ge=0.25, le=0.9, description="ultracapacitor SOC at the start (Table 7 window) [-]")
     plan_g_per_km: float = Field(100.0, gt=0, description="hydrogen per km planned before a leg has been "
                                                           "driven [g/km]")
-    refuel_min: float = Field(15.0, ge=0, description="time of a refuelling stop [min]")
-    stop_below_bsoc: float = Field(0.0, ge=0, le=1, description="an optional area is not passed when the towed "
-                                   "battery's SOC is below this [-]; 0: the battery alone never makes the tractor "
-                                   "stop (under section 4.1's rules it sits at BSOCmin after one C-WTVC)")
+    refuel_min: float = Field(15.0, ge=0, description="time of a refuelling stop [min]; assumption: a heavy "
+                                                       "truck's 700 bar fill of about 80 kg at about 5 kg/min")
+    stop_below_bsoc: float | None = Field(
+        None, ge=0, le=1, description="the towed battery at or below this SOC is a reason to stop at an optional "
+                                      "area with chargers (section 2: 'hydrogen and battery power levels') [-]; "
+                                      "by default BSOCmin (TruckSpec.bsoc_min) plus the strategy's band, the floor "
+                                      "the strategy holds the battery at; 0: never")
 
     @model_validator(mode="after")
     def _tank(self):
@@ -197,7 +207,11 @@ class Route(_Model):
 
     name: str = Field("route", description="name of the route")
     tractor: Tractor = Field(default_factory=Tractor, description="the tractor at the start")
-    charger_efficiency: float = Field(0.95, gt=0, le=1, description="grid-to-battery efficiency of the chargers [-]")
+    charger_efficiency: float = Field(0.95, gt=0, le=1, description="grid-to-battery efficiency of the chargers [-]; "
+                                                                    "assumption: a DC fast charger's")
+    round_trip: bool = Field(False, description="after the last node, the tractors drive back to the first along "
+                                                "the same nodes and legs (section 2: 'repeated when it travels back "
+                                                "from B to A')")
     nodes: tuple[Node, ...] = Field(min_length=2, description="start, storage areas, destination")
     legs: tuple[Leg, ...] = Field(min_length=1, description="legs in route order")
 
@@ -401,19 +415,22 @@ def fig3() -> Route:
     From the paper: the distances A–2 (600 km) and 2–3 (200 km), the facilities (2: charging,
     no hydrogen; 3: hydrogen), the swaps (2: charged battery trailers; 3: ordinary trailers),
     the start with a full tank and charged batteries, area 1 skipped, about 1000 km a day.
-    Assumptions: area 1 half-way to area 2 (300 km), with a charger and no hydrogen; area 4
-    200 km after area 3 (1000 km in all); a "fully charged" battery at BSOCmax = 0.8
-    (Table 6's window); charger power 150 kW at area 2 and 120 kW at area 1; the tank holds
-    90 kg (the model's stack uses about 98 g per km of C-WTVC profile: the 800 km to the first
-    hydrogen station need about 78 kg), reserve 5 kg; 30 min stops.
+    Assumptions: area 1 half-way to area 2 (300 km), with neither chargers nor hydrogen (the
+    paper names chargers at area 2 only; with chargers there, the battery at its floor
+    would be a reason to stop, `Tractor.stop_below_bsoc`); area 4 200 km after area 3 (1000 km
+    in all); a "fully charged" battery at BSOCmax = 0.8 (Table 6's window); charger power
+    150 kW at area 2 and area 4; the tank holds 90 kg, reserve 5 kg; 30 min stops.  No return
+    trip (``round_trip = false``): on the C-WTVC the 1000 km out take more than a day
+    (docs/truck_transport.md), so the day does not allow B → A.
     """
     data = {
         "name": "fig3",
+        "round_trip": False,
         "tractor": {"tank_kg": 90.0, "reserve_kg": 5.0, "usoc": 0.7},
         "nodes": [
             {"name": "A", "hydrogen": True, "swap": "none",
              "trailers": [{"id": "A-1", "soc": 0.8}]},
-            {"name": "area 1", "charging_kw": 120.0, "optional": True,
+            {"name": "area 1", "optional": True,
              "trailers": [{"id": "S1-1", "soc": 0.8}]},
             {"name": "area 2", "charging_kw": 150.0, "swap": "charged",
              "trailers": [{"id": "S2-1", "soc": 0.8}, {"id": "S2-2", "soc": 0.8}]},

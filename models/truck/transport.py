@@ -235,6 +235,8 @@ class LegRecord:
     friction_kj: float = 0.0
     #: Runs that continued the leg past its profile's time, to the node (`run_leg`).
     top_ups: int = 0
+    #: Electric energy each source gave its inductor over the leg (the energy audit) [kJ].
+    source_kj: dict = field(default_factory=dict)
     valid: bool = True
     trace: dict = field(default_factory=dict, repr=False)
 
@@ -249,6 +251,19 @@ class Event:
 
 
 @dataclass
+class Relay:
+    """Freight for a passed area, left at the next stop for a vehicle of the convoy to take back."""
+
+    freight_for: str
+    left_at: str
+    by_tractor: str
+    time_s: float
+    picked_by: str | None = None
+    relayed_by: str | None = None
+    relayed_s: float | None = None
+
+
+@dataclass
 class Day:
     """The legs, the events and the pools at the end of a day."""
 
@@ -257,6 +272,7 @@ class Day:
     events: list[Event]
     pools: dict[str, list[TrailerState]]
     tractors: list[TractorState]
+    relays: list[Relay] = field(default_factory=list)
 
     @property
     def uncovered(self) -> list[Event]:
@@ -273,7 +289,8 @@ class Day:
                 "legs": [{k: v for k, v in asdict(g).items() if k != "trace"} for g in self.legs],
                 "events": [asdict(e) for e in self.events],
                 "uncovered": [f"{e.tractor} at {e.node}: {e.what}" for e in self.uncovered],
-                "pools": {n: [asdict(t) for t in ts] for n, ts in self.pools.items()}}
+                "pools": {n: [asdict(t) for t in ts] for n, ts in self.pools.items()},
+                "relays": [asdict(r) for r in self.relays]}
 
     def table(self) -> str:
         """The per-leg table: distance asked and driven, hydrogen, battery, time over the profile."""
@@ -425,6 +442,7 @@ def _joined(parts: list) -> Result:
 
 def _record(name, k, route, profile, res, cfg, spec, tractor: TractorState, h2_before, top_ups=0) -> LegRecord:
     m = metrics_of(res, cfg, spec)
+    audit = res.energy_audit()
     t = res.t
     h2_g = res.final("fc.m_h2") - float(res["fc.m_h2"][0])
     driven = float(trapezoid(res["chassis.v"], t)) / 1e3
@@ -450,7 +468,8 @@ def _record(name, k, route, profile, res, cfg, spec, tractor: TractorState, h2_b
         time_limited_s=float(m["time_limited_s"]),
         energy_balance_max_rel_error=float(m["energy_balance_max_rel_error"]),
         bus_voltage_range_v=(float(np.min(res["C_bus.u"])), float(np.max(res["C_bus.u"]))),
-        bus_balance=res.energy_audit().row("C_bus").relative_error, friction_kj=float(m["e_friction_kj"]),
+        bus_balance=audit.row("C_bus").relative_error,
+        source_kj={src: audit.row(src).e_out / 1e3 for src in ("fc", "bat", "uc") if src in res.graph.elements}, friction_kj=float(m["e_friction_kj"]),
         trace=trace)
 
 
@@ -505,11 +524,17 @@ def _plan_kg(tractor: TractorState, route: Route, km: float) -> float:
     return rate * km
 
 
-def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec, events: list[Event]) -> None:
+def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec, events: list[Event],
+             relays: list) -> None:
     """Decisions of section 2 on arriving at node ``j`` (before leg ``j``)."""
     node = route.nodes[j]
     now = tractor.clock_s
     say = lambda what, bad=False: events.append(Event(tractor.name, now, node.name, what, bad))  # noqa: E731
+    # freight relayed for this area: the tractor stops and delivers it
+    freight = [r for r in relays if r.picked_by == tractor.name and r.relayed_by is None and r.freight_for == node.name]
+    for r in freight:
+        r.relayed_by, r.relayed_s = tractor.name, now
+        say(f"delivered the freight for '{node.name}' relayed from '{r.left_at}' (left there by {r.by_tractor})")
     if j == len(route.nodes) - 1:
         say(f"arrived with {tractor.h2_kg:.1f} kg H2"
             + (f", trailer {tractor.trailer.id}" + (f" at BSOC {tractor.trailer.soc:.3f}" if tractor.trailer.battery
@@ -517,20 +542,29 @@ def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec
         return
     # the next stop: the next node that is not passed
     stretch = route.legs[j].distance_km
-    for k in range(j + 1, len(route.nodes) - 1):
-        if not route.nodes[k].optional:
-            break
+    k = j + 1
+    while k < len(route.nodes) - 1 and route.nodes[k].optional:
         stretch += route.legs[k].distance_km
+        k += 1
     need_next = _plan_kg(tractor, route, route.legs[j].distance_km)
+    tl = tractor.trailer
     if node.optional and j > 0:
-        tl = tractor.trailer
-        low_battery = tl is not None and tl.battery and tl.soc < route.tractor.stop_below_bsoc
+        # the battery at the floor the strategy holds it at is a reason to stop where chargers are
+        floor = route.tractor.stop_below_bsoc
+        floor = spec.bsoc_min + spec.soc_band if floor is None else floor
+        low_battery = tl is not None and tl.battery and tl.soc <= floor and node.charging_kw > 0
         h2_ok = tractor.h2_kg - _plan_kg(tractor, route, stretch) >= route.tractor.reserve_kg
-        if h2_ok and not low_battery:
+        if h2_ok and not low_battery and not freight:
             say(f"passed without stopping: {tractor.h2_kg:.1f} kg H2 reach the next stop "
                 f"({stretch:.0f} km, ~{_plan_kg(tractor, route, stretch):.1f} kg)"
-                + (f", BSOC {tl.soc:.3f}" if tl is not None and tl.battery else ""))
+                + (f", BSOC {tl.soc:.3f}" if tl is not None and tl.battery else "")
+                + f"; its freight for '{node.name}' goes on to '{route.nodes[k].name}', to be relayed back by the "
+                  "convoy")
+            relays.append(Relay(node.name, route.nodes[k].name, tractor.name, now))
             return
+        say("stopped: " + ("freight relayed for this area" if freight else
+                           f"BSOC {tl.soc:.3f} at or below {floor:.3f}, chargers here" if low_battery else
+                           f"{tractor.h2_kg:.1f} kg H2 would not reach the next stop with the reserve"))
     dwell = node.dwell_min * 60.0 if j > 0 else 0.0
     # hydrogen
     if tractor.h2_kg - need_next < route.tractor.reserve_kg:
@@ -563,7 +597,28 @@ def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec
             _swap(tractor, pool, best, now, say)
         elif best is None:
             say("no battery trailer waits here: kept trailer " + (tl.id if tl else "none"))
+    dwell = _charge_towed(tractor, node, route, spec, dwell, say)
     tractor.clock_s = now + dwell
+
+
+def _charge_towed(tractor: TractorState, node, route: Route, spec: TruckSpec, dwell: float, say) -> float:
+    """The towed battery charged during a stop at chargers; returns the stop's time [s].
+
+    ``charge_towed = "dwell"``: for the stop's time; ``"full"``: to BSOCmax, the stop lasting
+    as long as that takes, :math:`\\Delta t = (SOC_{max} - SOC) E / (P \\eta)`.
+    """
+    tl = tractor.trailer
+    if tl is None or not tl.battery or node.charging_kw <= 0 or node.charge_towed == "no" or tl.soc >= spec.bsoc_max:
+        return dwell
+    e_pack = LithiumPack("bat").nominal_energy()
+    rate = node.charging_kw * 1e3 * route.charger_efficiency / e_pack          # SOC per second
+    if node.charge_towed == "full":
+        dwell = max(dwell, (spec.bsoc_max - tl.soc) / rate)
+    soc = min(spec.bsoc_max, tl.soc + rate * dwell)
+    say(f"charged the towed battery of {tl.id} from BSOC {tl.soc:.3f} to {soc:.3f} during the {dwell / 60.0:.0f} min "
+        f"stop ({node.charging_kw:g} kW, efficiency {route.charger_efficiency:g})")
+    tractor.trailer = TrailerState(tl.id, True, soc, tl.mass_kg, tl.aheff_ah, tl.parked_at)
+    return dwell
 
 
 def _swap(tractor: TractorState, pool: list, pick: TrailerState, now: float, say) -> None:
@@ -605,6 +660,9 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
     spec = spec or TruckSpec()
     if tractors < 1:
         raise EMRError(f"tractors = {tractors}: give at least 1")
+    if route.round_trip:
+        route = there_and_back(route)
+    relays: list[Relay] = []
     profiles = [leg_profile(route, k, cycle) for k in range(len(route.legs))]
     pools = {n.name: [TrailerState(t.id, t.battery, t.soc, t.mass_kg) for t in n.trailers] for n in route.nodes}
     events: list[Event] = []
@@ -625,7 +683,7 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
     elif scheduler not in (None, "threads"):
         client, cluster = connect(scheduler, workers)
     try:
-        _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers, client, records, events)
+        _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers, client, records, events, relays)
     finally:
         if client is not None and client is not scheduler:
             client.close()
@@ -633,20 +691,36 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
             cluster.close()
     for tr in fleet:
         if not tr.stopped:
-            _at_node(tr, len(route.nodes) - 1, route, pools, spec, events)
+            _at_node(tr, len(route.nodes) - 1, route, pools, spec, events, relays)
     # the pools at the end of the day: trailers charged until the last arrival
     end = max(t.clock_s for t in fleet)
     for node in route.nodes:
         pools[node.name] = [_charged(t, node, end, route, spec) for t in pools[node.name]]
-    return Day(route, records, sorted(events, key=lambda e: e.time_s), pools, fleet)
+    for r in relays:
+        if r.relayed_by is None:
+            events.append(Event(r.by_tractor, end, r.left_at, f"the freight for '{r.freight_for}' waits at "
+                                f"'{r.left_at}' for a vehicle of the convoy driving to '{r.freight_for}'"))
+    return Day(route, records, sorted(events, key=lambda e: e.time_s), pools, fleet, relays)
 
 
-def _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers, client, records, events) -> None:
+def there_and_back(route: Route) -> Route:
+    """``route`` driven out and back: its nodes, then the same nodes back to the first, each leg
+    reversed (`models.truck.route.Leg.reversed`).  A node met twice is the same area (its pool,
+    its chargers); the destination is a stop of the day like the storage areas."""
+    nodes = route.nodes + tuple(reversed(route.nodes[:-1]))
+    legs = route.legs + tuple(leg.reversed() for leg in reversed(route.legs))
+    # node names repeat: built without the one-name-per-node check of `Route`
+    return Route.model_construct(**{**dict(route), "nodes": nodes, "legs": legs, "round_trip": False,
+                                    "name": f"{route.name} (there and back)"})
+
+
+def _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers, client, records, events,
+                 relays) -> None:
     # leg by leg: the node decisions in the order of arrival, then the legs of the fleet at once
     for j in range(len(route.legs)):
         # node decisions in the order of arrival
         for tr in sorted((t for t in fleet if not t.stopped), key=lambda t: t.clock_s):
-            _at_node(tr, j, route, pools, spec, events)
+            _at_node(tr, j, route, pools, spec, events, relays)
         active = [t for t in fleet if not t.stopped]
         tasks = [functools.partial(drive_leg, tr.name, j, route, profiles[j], tr, spec, dt, coarse, cycle)
                  for tr in active]
@@ -692,6 +766,12 @@ def _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers
                 tr.stopped = True
             else:
                 tr.h2_kg = h2_before - used
+            for r in relays:
+                # the convoy's relay: the first vehicle leaving the area the freight was left at
+                # later takes it, and stops at its area to deliver it
+                if r.picked_by is None and r.left_at == rec.start and rec.depart_s >= r.time_s \
+                        and r.freight_for in [leg.to for leg in route.legs[j:]]:
+                    r.picked_by = tr.name
             tr.h2_used_kg += min(used, h2_before)
             tr.km += rec.driven_km
             tr.usoc = float(run.usoc[-1])
@@ -741,5 +821,6 @@ def plot_timeline(day: Day, path, tractor: str = "T1"):
     return path
 
 
-__all__ = ["COARSE_DT", "FINE_DT", "TrailerState", "TractorState", "LegRecord", "LegRun", "Event", "Day", "cwtvc_leg",
+__all__ = ["COARSE_DT", "FINE_DT", "END_HOLD_S", "NODE_TOLERANCE_M", "Relay", "TrailerState", "there_and_back",
+           "stop_at", "to_node", "TractorState", "LegRecord", "LegRun", "Event", "Day", "cwtvc_leg",
            "drive_leg", "motorway_leg", "leg_profile", "run_leg", "run_day", "plot_timeline"]

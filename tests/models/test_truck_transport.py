@@ -234,3 +234,85 @@ def test_an_unknown_scheduler_is_refused():
                                       "profile": {"kind": "motorway", "speed_kmh": 60.0}}]}, "test")
     with pytest.raises(EMRError, match="cannot reach the Dask scheduler at 'slurm'"):
         run_day(route, scheduler="slurm")
+
+
+# --- a leg is driven to its node; grade; round trip, relay, battery stop, towed charging -------
+def _one_leg(soc, km, speed, grade=()):
+    return validate_route({"tractor": {"tank_kg": 10.0},
+                           "nodes": [{"name": "A", "trailers": [{"id": "T1", "soc": soc}]}, {"name": "B"}],
+                           "legs": [{"from": "A", "to": "B", "distance_km": km, "grade": [list(g) for g in grade],
+                                     "profile": {"kind": "motorway", "speed_kmh": speed}}]}, "test")
+
+
+def test_a_leg_where_the_governor_binds_still_ends_at_its_node():
+    # a loaded trailer at 80 km/h with its battery at the floor: the stack alone cannot hold
+    # the profile, the governor holds the truck back, and the leg goes on to its node
+    leg, = run_day(_one_leg(0.42, 5.0, 80.0)).legs
+    assert leg.time_limited_s > 60.0 and leg.top_ups >= 1
+    assert leg.distance_behind_m > 200.0            # where the profile's time ran out
+    assert leg.driven_km == pytest.approx(5.0, abs=1e-3) and leg.distance_km == 5.0
+    assert leg.time_behind_s > 30.0
+
+
+def test_a_climb_raises_the_battery_share():
+    # section 2: the trailer's battery is there for heavy loads uphill
+    flat, = run_day(_one_leg(0.7, 3.0, 50.0)).legs
+    climb, = run_day(_one_leg(0.7, 3.0, 50.0, grade=[(0.5, 0.04), (2.5, 0.0)])).legs
+    share = [g.source_kj["bat"] / (g.source_kj["bat"] + g.source_kj["fc"] + g.source_kj["uc"]) for g in (flat, climb)]
+    assert share[1] > share[0] + 0.1
+    assert climb.driven_km == pytest.approx(3.0, abs=1e-3)
+    # 2 km at 4 % lift 18 t by 80 m: m g h = 14.1 MJ more from the sources than on the flat
+    extra = sum(climb.source_kj.values()) - sum(flat.source_kj.values())
+    assert 14.1e3 < extra < 14.1e3 / 0.8
+
+
+def test_a_grade_profile_is_checked_and_reversed():
+    with pytest.raises(RouteError, match="must increase along the leg"):
+        _one_leg(0.7, 3.0, 50.0, grade=[(1.0, 0.02), (0.5, 0.0)])
+    with pytest.raises(RouteError, match="steeper than 30 %"):
+        _one_leg(0.7, 3.0, 50.0, grade=[(1.0, 4.0)])
+    leg = _one_leg(0.7, 3.0, 50.0, grade=[(0.5, 0.04), (2.5, 0.0)]).legs[0]
+    back = leg.reversed()
+    assert (back.from_, back.to) == ("B", "A")
+    x = [10.0, 600.0, 1500.0, 2490.0, 2600.0]
+    assert list(back.grade_at([3000.0 - v for v in x])) == [-g for g in leg.grade_at(x)]
+
+
+RELAY = {"tractor": {"tank_kg": 10.0}, "round_trip": True,
+         "nodes": [{"name": "A", "hydrogen": True, "trailers": [{"id": "T1", "soc": 0.41}]},
+                   {"name": "X", "optional": True},
+                   {"name": "Y", "optional": True, "charging_kw": 50.0, "charge_towed": "full", "dwell_min": 5.0},
+                   {"name": "B", "swap": "none", "dwell_min": 5.0}],
+         "legs": [{"from": a, "to": b, "distance_km": 1.0, "profile": {"kind": "motorway", "speed_kmh": 60.0}}
+                  for a, b in (("A", "X"), ("X", "Y"), ("Y", "B"))]}
+
+
+def test_a_round_trip_relays_freight_and_stops_to_charge():
+    day = run_day(validate_route(RELAY, "relay"))
+    legs = [(g.start, g.end) for g in day.legs]
+    assert legs == [("A", "X"), ("X", "Y"), ("Y", "B"), ("B", "Y"), ("Y", "X"), ("X", "A")]
+    assert all(g.driven_km == pytest.approx(1.0, abs=1e-3) for g in day.legs)
+    said = {(e.node, e.what.split(":")[0].split(" ")[0]) for e in day.events}
+    # out: X passed (no chargers), its freight left at B; Y: the battery at its floor, chargers → stop
+    assert ("X", "passed") in said
+    stop_y = next(e for e in day.events if e.node == "Y" and e.what.startswith("stopped"))
+    assert "BSOC" in stop_y.what
+    charged = next(e for e in day.events if e.node == "Y" and "charged the towed battery" in e.what)
+    assert "to 0.800" in charged.what
+    # the stop lasted as long as the charge: (0.8 - BSOC) E / (P η), more than the 5 min dwell
+    out_y, = [g for g in day.legs if (g.start, g.end) == ("Y", "B")]
+    in_y, = [g for g in day.legs if (g.start, g.end) == ("X", "Y")]
+    from models.truck.components import LithiumPack
+    need = (0.8 - in_y.bsoc[1]) * LithiumPack("bat").nominal_energy() / (50e3 * 0.95)
+    assert need > 300.0
+    assert out_y.depart_s - (in_y.depart_s + in_y.duration_s) == pytest.approx(need, rel=1e-6)
+    assert out_y.bsoc[0] == pytest.approx(0.8)
+    # back: the freight for X, left at B, is taken and X is a stop
+    relay = next(r for r in day.relays if r.freight_for == "X")
+    assert (relay.left_at, relay.relayed_by) == ("B", "T1")
+    # Y, charged on the way out, is passed on the way back: its freight waits at A for the convoy
+    back = next(r for r in day.relays if r.freight_for == "Y")
+    assert (back.left_at, back.relayed_by) == ("A", None)
+    assert any(e.node == "A" and "waits at 'A'" in e.what for e in day.events)
+    assert any(e.node == "X" and "freight relayed" in e.what for e in day.events)
+    assert not day.uncovered
