@@ -10,14 +10,16 @@ Usage: python benchmarks/transport_day.py [--cycle FILE] [--dt S] [--method M] [
    final SOCs of both, and their differences (targets: H2 within 1 %, Ah within 3 %,
    SOCs within 0.005).  ``--rk4`` also runs RK4 at 0.5 ms (the former default of
    ``reproduce truck``) beside Euler.
-2. The day in the coarse mode: the cycle repeated to ``--km`` (1000 km), one run.
+2. The day in the coarse mode: the C-WTVC repeated to ``--km`` (1000 km), driven to its
+   end (`models.truck.transport.run_leg`: where the governor held the truck back, the run
+   goes on past the profile's time until the km are covered), Euler at ``--dt``.
 3. Figure 3's day on the transport system (`models.truck.transport.run_day` of the
    built-in route ``fig3``), unless ``--no-fig3``.
 
-The last line is JSON: ``km``, ``wall_s`` (loop time of the day), ``steps``, ``h2_g``,
+The last line is JSON: ``km_asked``, ``km`` (driven), ``hours``, ``wall_s`` (loop time of the day), ``steps``, ``h2_g``,
 ``fine_vs_coarse``, ``fine_day_estimate_s`` and ``ratio_vs_fine`` (the day at the fine step,
 estimated as the cycles of the day times the fine cycle's loop time in the same process), and
-``fig3`` (km, hydrogen, hours, time behind, uncovered events).
+``fig3`` (km asked and driven, hydrogen, hours, time behind, uncovered events).
 """
 from __future__ import annotations
 
@@ -27,12 +29,12 @@ import math
 import time
 from pathlib import Path
 
-import numpy as np
 from scipy.integrate import trapezoid
 
-from models.cycles import DrivingCycle, load_cycle_csv
+from models.cycles import load_cycle_csv
 from models.truck.control import COARSE_DT, coarse as coarse_loop, controlled
 from models.truck.plant import Configuration, TruckSpec, cycle_demand
+from models.truck.transport import TractorState, TrailerState, run_leg, to_node
 
 HERE = Path(__file__).resolve().parent
 FINE_DT = 5e-4
@@ -43,14 +45,6 @@ def figures(res) -> dict:
             "ah": res.final("bat.aheff") - float(res["bat.aheff"][0]),
             "bsoc": res.final("bat.soc"), "usoc": res.final("uc.usoc"),
             "wall_s": res.info["wall_s"], "steps": res.info["steps"]}
-
-
-def repeated(cycle: DrivingCycle, n: int) -> DrivingCycle:
-    """``cycle`` driven ``n`` times in a row (it starts and ends at standstill)."""
-    T = float(cycle.time_s[-1] - cycle.time_s[0])
-    t = np.concatenate([cycle.time_s[:-1] + k * T for k in range(n)] + [[cycle.time_s[-1] + (n - 1) * T]])
-    v = np.concatenate([cycle.speed_kmh[:-1]] * n + [[cycle.speed_kmh[-1]]])
-    return DrivingCycle(f"{cycle.name}×{n}", t, v)
 
 
 def main() -> None:
@@ -91,22 +85,24 @@ def main() -> None:
                                "bsoc_abs": abs(fine["bsoc"] - r["bsoc"]), "loop_ratio": r["wall_s"] / fine["wall_s"]}
     print("fine vs coarse:", {k: (round(v, 6) if isinstance(v, float) else v) for k, v in cmp.items()
                               if k != "euler_vs_rk4"})
-    # the day
+    # the day: the cycle repeated to --km, driven to its end (`models.truck.transport.run_leg`:
+    # past the profile's time where the governor held the truck back), Euler at --dt
     n = math.ceil(args.km / cyc.distance_km)
-    day = repeated(cyc, n)
-    gd, inputs_d = controlled(cfg, spec, day, t=t, p_req=p)
-    sim = coarse_loop(gd).compile(dt=args.dt, method=args.method)
-    res = sim.run(float(day.time_s[-1]), inputs_d, log_dt=1.0)
+    day = to_node(cyc, args.km, 0.4)
+    res, *_, top_ups = run_leg(day, TractorState("T1", 1e9, spec.initial_usoc, TrailerState("A-1", True,
+                                                                                           spec.initial_bsoc)),
+                               spec, dt=args.dt, distance_km=args.km, top_up=lambda km: to_node(cyc, km, 0.4))
     km = float(trapezoid(res["chassis.v"], res.t)) / 1e3
     h2 = res.final("fc.m_h2")
-    print(f"day: {n} × C-WTVC = {day.distance_km:.1f} km of profile, {km:.1f} km driven, loop {res.info['wall_s']:.2f} s "
-          f"({res.info['steps']} steps, compile {res.info['compile_s']:.1f} s), stack H2 {h2 / 1e3:.2f} kg, "
-          f"BSOC {res.final('bat.soc'):.3f}, {res.final('ems.x_behind') / 1e3:.2f} km behind the profile")
+    print(f"day: the C-WTVC repeated to {args.km:.1f} km (about {n} cycles), {km:.1f} km driven in "
+          f"{res.t[-1] / 3600.0:.2f} h ({top_ups} runs past the profile's {res.info['profile_end_s'] / 3600.0:.2f} h), "
+          f"loop {res.info['wall_s']:.2f} s ({res.info['steps']} steps), stack H2 {h2 / 1e3:.2f} kg, "
+          f"BSOC {res.final('bat.soc'):.3f}")
     # the reference run of this process: the fine step over one cycle, times the cycles of the day
     ratio = n * fine["wall_s"] / res.info["wall_s"]
     print(f"day at the fine step, estimated from the fine cycle above: {n * fine['wall_s']:.1f} s of loop "
           f"(×{ratio:.0f} the coarse day)")
-    out = {"km": round(km, 1), "wall_s": round(res.info["wall_s"], 2), "steps": res.info["steps"],
+    out = {"km_asked": args.km, "km": round(km, 1), "hours": round(res.t[-1] / 3600.0, 2), "wall_s": round(res.info["wall_s"], 2), "steps": res.info["steps"],
            "h2_g": round(h2, 1), "fine_vs_coarse": cmp, "fine_day_estimate_s": round(n * fine["wall_s"], 1),
            "ratio_vs_fine": round(ratio, 1)}
     if not args.no_fig3:
@@ -121,7 +117,7 @@ def main() -> None:
         for e in d.events:
             print(f"{e.time_s / 3600.0:6.2f} h {e.node:<8} {'UNCOVERED: ' if e.uncovered else ''}{e.what}")
         s = d.summary()["tractors"]["T1"]
-        out["fig3"] = {"km": round(s["km"], 1), "h2_kg": round(s["h2_kg"], 2), "hours": round(s["hours"], 2),
+        out["fig3"] = {"km_asked": d.route.distance_km, "km": round(s["km"], 1), "h2_kg": round(s["h2_kg"], 2), "hours": round(s["hours"], 2),
                        "time_behind_s": round(s["time_behind_s"], 1), "uncovered": len(d.uncovered),
                        "wall_s": round(wall, 1)}
     print(json.dumps(out))

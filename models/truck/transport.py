@@ -3,25 +3,37 @@
 A `models.truck.route.Route` gives the nodes and legs.  `run_day` drives one tractor, or a
 fleet sharing the storage areas' trailer pools, leg by leg:
 
-* each leg is one closed-loop run of the truck (`models.truck.control.controlled`, the
-  strategy keeping its limits) on the leg's profile, in the configuration of that leg:
-  three sources with a battery trailer, the fuel cell + ultracapacitor form with an
-  ordinary trailer (Configuration ``battery=False``);
+* each leg is a closed-loop run of the truck (`models.truck.control.controlled`, the
+  strategy keeping its limits) in the configuration of that leg: three sources with a
+  battery trailer, the fuel cell + ultracapacitor form with an ordinary trailer
+  (Configuration ``battery=False``);
+* a leg is driven to its node (`run_leg`): its profile covers the leg's distance exactly
+  and brakes to a stop at the node (`to_node`, `motorway_leg`); where the governor held the
+  truck back, the run goes on past the profile's time over the same rule for the distance
+  left, until the node is reached (`NODE_TOLERANCE_M`);
+* the leg's grade profile (`models.truck.route.Leg.grade`) reaches the road load
+  (`models.truck.components.GradedRoad`), mapped onto time by the vehicle's positions;
 * the tractor's state carries across legs: the hydrogen in its tank (the stack's
   hydrogen of eq. (15) is drawn from it), its ultracapacitor's USOC, and the battery of the
   trailer it tows (its SOC and Aheff go with the trailer);
-* at each node the decisions of section 2, in this order: pass an optional storage area
-  when the hydrogen to the next stop and the battery allow (no stop); refuel (to a full
-  tank) at a hydrogen station when the hydrogen after the next leg would fall below the
-  reserve; swap for what the freight asks (``swap``): charged battery trailers where they
-  wait (the one with the highest SOC, if above the towed one's), or ordinary trailers;
-  trailers left in a pool are charged there while parked (``charging_kw``, the route's
-  charger efficiency, up to BSOCmax);
+* at each node the decisions of section 2, in this order: deliver freight relayed for
+  this area; pass an optional storage area when the hydrogen to the next stop allows, the
+  towed battery is above its floor or the area has no chargers (``stop_below_bsoc``, by
+  default BSOCmin plus the strategy's band), and no relayed freight is for it — its freight
+  then goes on to the next stop, where the next vehicle of the convoy leaving that stop
+  for it takes it back (`Relay`); refuel (to a full tank) at a hydrogen station when the
+  hydrogen after the next leg would fall below the reserve; swap for what the freight asks
+  (``swap``): ordinary trailers, or the charged battery trailer with the highest SOC where
+  it beats the towed one's by more than 0.05 (a hysteresis: no swap for a trailer barely
+  better); charge the towed battery during the stop where there are chargers
+  (``charge_towed``); trailers left in a pool are charged there while parked
+  (``charging_kw``, the route's charger efficiency, up to BSOCmax);
+* a round trip (``round_trip``) drives the nodes back to the first (`there_and_back`);
 * whatever is left uncovered (a tank that runs dry, a pool without the trailer asked
-  for, hydrogen below the reserve where there is no station, a leg whose run did not hold
-  its bus — its voltage, or in the coarse mode, where the bus is static, its energy balance
-  and a physical USOC) is a message in the day's log; a dry tank or a lost bus ends that
-  tractor's day.
+  for, hydrogen below the reserve where there is no station, a leg that does not reach its
+  node, a leg whose run did not hold its bus — its voltage, or in the coarse mode, where
+  the bus is static, its energy balance and a physical USOC) is a message in the day's
+  log; a dry tank, a leg short of its node or a lost bus ends that tractor's day.
 
 The fuel cell + ultracapacitor form (an ordinary trailer) holds its bus with a loaded
 trailer under the strategy's added rule 4 (`models.truck.strategy`): the stack carries the
@@ -31,9 +43,9 @@ hold its bus is still reported, not used.
 
 Assumptions: the planning consumption of a leg is the tractor's mean consumption so far
 (``plan_g_per_km`` before its first leg); the hydrogen of each leg is the stack's, eq.
-(15); each leg starts and ends at standstill (the C-WTVC repeated is cut at its first
-standstill past the leg's distance, so a leg may be driven a little longer than its
-distance; a motorway profile ends exactly at it); the fuel cell restarts on each leg.
+(15); each leg starts and ends at standstill, the stop at a node braked at the profile's
+``accel_ms2`` (0.4 m/s²); the fuel cell restarts on each leg; the tractors of a fleet leave
+``headway_min`` apart (20 min by default, an assumption).
 
 The legs of different tractors run on a thread pool (their compiled loops release the
 GIL); the node events are then taken in the order of arrival, so that tractors share
@@ -81,6 +93,9 @@ END_HOLD_S = 10.0
 NODE_TOLERANCE_M = 1.0
 #: Top-up runs a leg may take to reach its node before it is reported short of it.
 MAX_TOP_UPS = 25
+#: A waiting battery trailer is hooked when its SOC beats the towed one's by more than this [-]
+#: (assumption: a hysteresis, no swap for a trailer barely better).
+SWAP_MARGIN = 0.05
 #: Passes of a graded leg, each mapping the grade onto time by the previous pass's positions.
 GRADE_PASSES = 4
 #: A graded leg's positions agree from one pass to the next within this [m].
@@ -593,7 +608,7 @@ def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec
     elif node.swap == "charged":
         batteries = sorted((t for t in pool if t.battery), key=lambda t: -t.soc)
         best = batteries[0] if batteries else None
-        if best is not None and (tl is None or not tl.battery or best.soc > tl.soc + 0.05):
+        if best is not None and (tl is None or not tl.battery or best.soc > tl.soc + SWAP_MARGIN):
             _swap(tractor, pool, best, now, say)
         elif best is None:
             say("no battery trailer waits here: kept trailer " + (tl.id if tl else "none"))
@@ -645,7 +660,8 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
     cycle : DrivingCycle, optional
         The C-WTVC, needed by legs whose profile is ``cwtvc``.
     tractors : int
-        Fleet size; the tractors leave the start ``headway_min`` apart.
+        Fleet size; the tractors leave the start ``headway_min`` apart (20 min by default:
+        an assumption, the paper gives no headway).
     coarse : bool
         Coarse mode (`models.truck.control.coarse` at `COARSE_DT`: the double layer
         quasi-static, the current and bus loops static) or the study's fine step.

@@ -6,7 +6,7 @@
 
 ``--route`` is a built-in route (``fig3``, Figure 3's day) or a TOML / JSON route file
 (`models.truck.route`); ``--cycle`` the C-WTVC table, needed by legs that follow it.
-Prints the per-leg table (distance, hydrogen, battery Ah and Aheff, fuel-cell
+Prints the per-leg table (distance asked and driven, hydrogen, battery Ah and Aheff, fuel-cell
 degradation, time behind the profile) and the events, and writes into ``--out``
 (``results/transport`` by default) ``timeline.png`` (speed, hydrogen in the tank, each
 towed battery's SOC, USOC, events marked; the first tractor), ``legs.csv`` and
@@ -24,7 +24,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cycle", default=None, help="C-WTVC CSV (time_s,speed_kmh) for the legs that follow it")
     parser.add_argument("--out", default="results/transport", help="output directory")
     parser.add_argument("--tractors", type=int, default=1, help="fleet size sharing the trailer pools")
-    parser.add_argument("--headway-min", type=float, default=20.0, help="minutes between departures")
+    parser.add_argument("--headway-min", type=float, default=20.0, help="minutes between departures (assumption: 20 min, the paper gives no headway)")
     parser.add_argument("--fine", action="store_true", help="the study's fine step instead of the coarse mode")
     parser.add_argument("--workers", type=int, default=2,
                         help="legs of different tractors run at once (threads, or local Dask processes)")
