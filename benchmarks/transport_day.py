@@ -1,4 +1,4 @@
-"""A 1000 km day of one tractor (C-WTVC repeated 49 times) at a coarse step, validated.
+"""A 1000 km day of one tractor (the C-WTVC repeated to 1000 km) at a coarse step, validated.
 
 Usage: python benchmarks/transport_day.py [--cycle FILE] [--dt S] [--method M] [--km KM] [--rk4]
 
