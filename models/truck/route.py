@@ -12,9 +12,13 @@ the key and its line.  It holds
   ordinary trailer), what the freight asks there (``swap``: hook charged battery trailers
   where they wait, hook ordinary trailers, or keep the trailer), ``optional`` (an area the
   tractor may pass when hydrogen and battery allow) and ``dwell_min`` (time at a stop);
-* ``legs`` — from node to node, each with its distance and its driving profile: the
-  C-WTVC repeated (``{kind = "cwtvc"}``) or a motorway profile (``{kind = "motorway",
-  speed_kmh = 80, stop_every_km = 150, stop_s = 900}``).
+* ``legs`` — from node to node, each with its distance, its driving profile (the C-WTVC
+  repeated, ``{kind = "cwtvc"}``, or a motorway profile, ``{kind = "motorway", speed_kmh = 80,
+  stop_every_km = 150, stop_s = 900}``) and its grade profile (``grade = [[0.0, 0.0], [12.0,
+  0.04], [15.0, 0.0]]``: km from the leg's start, grade tan θ from there on);
+* ``round_trip`` — the tractors drive the nodes back to the first after the last.
+
+A node also says whether a towed battery is charged during a stop there (``charge_towed``).
 
 Example (TOML)::
 

@@ -78,7 +78,7 @@ def motorway_fcuc():
     # the loops dynamic at the fine step, so that holding the bus means something
     prof = motorway_leg(4.0, Profile(kind="motorway", speed_kmh=80.0))
     tractor = TractorState("T", 10.0, 0.7, TrailerState("O-1", False, None))
-    res, cfg, spec = run_leg(prof, tractor, TruckSpec(), coarse=False)
+    res, cfg, spec, _ = run_leg(prof, tractor, TruckSpec(), coarse=False)
     return prof, res, cfg, spec
 
 

@@ -316,3 +316,22 @@ def test_a_round_trip_relays_freight_and_stops_to_charge():
     assert any(e.node == "A" and "waits at 'A'" in e.what for e in day.events)
     assert any(e.node == "X" and "freight relayed" in e.what for e in day.events)
     assert not day.uncovered
+
+
+@pytest.mark.slow
+def test_figure_3s_day_drives_every_km_and_says_what_it_leaves_uncovered():
+    from pathlib import Path
+
+    from models.cycles import load_cycle_csv
+
+    csv = Path(__file__).resolve().parents[2].parent / "shared" / "cycles" / "c_wtvc.csv"
+    if not csv.exists():
+        pytest.skip("C-WTVC table not found at ../shared/cycles/c_wtvc.csv (not redistributable)")
+    day = run_day(fig3(), load_cycle_csv(csv))
+    assert [g.distance_km for g in day.legs] == [300.0, 300.0, 200.0, 200.0]
+    assert all(g.driven_km == pytest.approx(g.distance_km, abs=2e-3) for g in day.legs)
+    assert all(g.top_ups >= 1 and g.distance_behind_m > 10e3 for g in day.legs)   # the governor binds
+    # the figures of docs/truck_transport.md
+    assert sum(g.h2_g for g in day.legs) / 1e3 == pytest.approx(106.95, rel=0.01)
+    warn, = day.uncovered
+    assert warn.node == "area 2" and "has no hydrogen station" in warn.what
