@@ -202,7 +202,7 @@ def test_a_fleet_shares_the_trailer_pools(tmp_path):
     # two tractors, 20 min apart; one charged trailer waits at B: the first takes it, the second
     # finds the first one's trailer, charged at B since it was left there
     text = GOOD.replace('id = "T1"\nsoc = 0.6\n', 'id = "T1"\nsoc = 0.6\n[[nodes.trailers]]\nid = "T0"\nsoc = 0.6\n')
-    day = run_day(load_route(_write(tmp_path, text)), coarse=False, tractors=2)
+    day = run_day(load_route(_write(tmp_path, text)), tractors=2)
     first, second = (sorted((g for g in day.legs if g.tractor == t), key=lambda g: g.leg) for t in ("T1", "T2"))
     assert [g.trailer for g in first] == ["T1", "T2"]
     assert [g.trailer for g in second] == ["T0", "T1"]
