@@ -145,8 +145,9 @@ def test_a_leg_with_an_ordinary_trailer_is_covered():
     assert leg.energy_balance_max_rel_error < 5e-3
     assert leg.bus_balance < 1e-3
     assert leg.bus_voltage_range_v == (408.0, 408.0)
-    assert leg.distance_behind_m > 100.0 and leg.time_behind_s > 0.0
-    assert leg.driven_km == pytest.approx(3.0 - leg.distance_behind_m / 1e3, abs=0.01)
+    # behind its profile when the profile's time ran out, and still driven to its node
+    assert leg.distance_behind_m > 100.0 and leg.time_behind_s > 0.0 and leg.top_ups >= 1
+    assert leg.driven_km == pytest.approx(3.0, abs=1e-3)
     # the hydrogen drawn from the tank is the stack's
     assert day.tractors[0].h2_kg == pytest.approx(5.0 - leg.h2_g / 1e3)
 
