@@ -131,13 +131,17 @@ def test_profiles_cover_the_leg():
         kind="motorway", speed_kmh=60.0, stop_every_km=1.0, stop_s=30.0))
     assert m.distance_km == pytest.approx(3.0, rel=1e-9)
     assert m.speed_kmh[0] == 0.0 and m.speed_kmh[-1] == 0.0 and m.max_speed_kmh == pytest.approx(60.0)
-    from models.cycles import wltc_class3b
+    from models.cycles import DrivingCycle
 
-    for km in (0.05, 30.0, 47.3):
+    # a cycle of two micro-trips (town, then road), 1 s samples
+    v = [0.0] * 5 + list(range(0, 50, 2)) + [50.0] * 60 + list(range(50, 0, -2)) + [0.0] * 10 \
+        + list(range(0, 90, 2)) + [90.0] * 200 + list(range(90, 0, -2)) + [0.0] * 5
+    cycle = DrivingCycle("two trips", [float(k) for k in range(len(v))], v)
+    for km in (0.05, 3.0, 7.9, 47.3):
         # the cycle repeated, braking at the node: exactly the leg's distance, at a standstill
-        c = cwtvc_leg(wltc_class3b(), km)
+        c = cwtvc_leg(cycle, km)
         assert c.distance_km == pytest.approx(km, rel=1e-9) and c.speed_kmh[-1] == 0.0
-        assert c.max_speed_kmh <= wltc_class3b().max_speed_kmh + 1e-9
+        assert c.max_speed_kmh <= cycle.max_speed_kmh + 1e-9
 
 
 def test_transport_command_reports_a_bad_route(tmp_path, capsys):
