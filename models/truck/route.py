@@ -12,9 +12,13 @@ the key and its line.  It holds
   ordinary trailer), what the freight asks there (``swap``: hook charged battery trailers
   where they wait, hook ordinary trailers, or keep the trailer), ``optional`` (an area the
   tractor may pass when hydrogen and battery allow) and ``dwell_min`` (time at a stop);
-* ``legs`` — from node to node, each with its distance and its driving profile: the
-  C-WTVC repeated (``{kind = "cwtvc"}``) or a motorway profile (``{kind = "motorway",
-  speed_kmh = 80, stop_every_km = 150, stop_s = 900}``).
+* ``legs`` — from node to node, each with its distance, its driving profile (the C-WTVC
+  repeated, ``{kind = "cwtvc"}``, or a motorway profile, ``{kind = "motorway", speed_kmh = 80,
+  stop_every_km = 150, stop_s = 900}``) and its grade profile (``grade = [[0.0, 0.0], [12.0,
+  0.04], [15.0, 0.0]]``: km from the leg's start, grade tan θ from there on);
+* ``round_trip`` — the tractors drive the nodes back to the first after the last.
+
+A node also says whether a towed battery is charged during a stop there (``charge_towed``).
 
 Example (TOML)::
 
@@ -50,6 +54,7 @@ import tomllib
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from emr.errors import EMRError
@@ -70,7 +75,9 @@ class Trailer(_Model):
     battery: bool = Field(True, description="the trailer carries the power battery of Table 6")
     soc: float | None = Field(None, ge=0, le=1, description="battery SOC at the start of the day [-]")
     mass_kg: float | None = Field(None, gt=0, description="trailer mass with freight [kg]; the loaded trailer of "
-                                                          "Table 3 (12 100 kg) by default")
+                                                          "Table 3 (12 100 kg) by default, for an ordinary trailer "
+                                                          "too (assumption: its freight makes up for the battery "
+                                                          "it does not carry)")
 
     @model_validator(mode="after")
     def _soc(self):
@@ -92,7 +99,12 @@ class Node(_Model):
         "charged", description="what the freight asks at this node: hook charged battery trailers where they "
                                "wait, hook ordinary trailers, or keep the trailer")
     optional: bool = Field(False, description="the tractor may pass this area when hydrogen and battery allow")
-    dwell_min: float = Field(30.0, ge=0, description="time of a stop (sorting, hooking, refuelling) [min]")
+    dwell_min: float = Field(30.0, ge=0, description="time of a stop (sorting, hooking, refuelling) [min]; "
+                                                     "assumption")
+    charge_towed: Literal["dwell", "full", "no"] = Field(
+        "dwell", description="the towed trailer's battery at a stop with chargers: charged during the stop "
+                             "('dwell'), charged to BSOCmax with the stop lasting as long as that takes ('full', "
+                             "the paper's 'battery recharging' as a way to refuel), or not charged")
 
 
 class Profile(_Model):
@@ -121,6 +133,47 @@ class Leg(_Model):
     to: str = Field(description="node the leg ends at")
     distance_km: float = Field(gt=0, description="length of the leg [km]")
     profile: Profile = Field(description="driving profile")
+    grade: tuple[tuple[float, float], ...] = Field(
+        (), description="grade profile along the leg: [km from the leg's start, grade tan θ (rise over run, "
+                        "positive uphill)] pairs, each grade holding from its km to the next one's; flat where none "
+                        "is given [km, -]")
+
+    @model_validator(mode="after")
+    def _grade(self):
+        kms = [k for k, _ in self.grade]
+        if any(b <= a for a, b in zip(kms, kms[1:])):
+            raise ValueError(f"the grade profile's km must increase along the leg, got {kms}")
+        if kms and not (0.0 <= kms[0] and kms[-1] < self.distance_km):
+            raise ValueError(f"the grade profile's km must lie in [0, {self.distance_km:g}) (the leg), got {kms}")
+        bad = [g for _, g in self.grade if abs(g) > 0.3]
+        if bad:
+            raise ValueError(f"grade {bad[0]:g} is steeper than 30 % (a road's grade is tan θ, not degrees)")
+        return self
+
+    def grade_at(self, x_m) -> np.ndarray:
+        """The grade [-] at distances ``x_m`` from the leg's start [m] (0 before the first point)."""
+        x = np.asarray(x_m, float)
+        if not self.grade:
+            return np.zeros_like(x)
+        kms = np.array([k for k, _ in self.grade]) * 1e3
+        gs = np.array([0.0] + [g for _, g in self.grade])
+        return gs[np.searchsorted(kms, x, side="right")]
+
+    def reversed(self) -> "Leg":
+        """The same stretch driven the other way: the grade mirrored and of opposite sign."""
+        d = self.distance_km
+        pts = list(self.grade)
+        back = []
+        for i in range(len(pts) - 1, -1, -1):
+            end = pts[i + 1][0] if i + 1 < len(pts) else d
+            if end < d:
+                back.append((d - end, -pts[i][1]))
+            elif -pts[i][1] != 0.0:
+                back.append((0.0, -pts[i][1]))
+        if pts and pts[0][0] > 0.0:
+            back.append((d - pts[0][0], 0.0))
+        return Leg.model_validate({"from": self.to, "to": self.from_, "distance_km": d, "profile": self.profile,
+                                   "grade": sorted(back)})
 
 
 class Tractor(_Model):
@@ -132,10 +185,13 @@ class Tractor(_Model):
     usoc: float = Field(0.7, ge=0.25, le=0.9, description="ultracapacitor SOC at the start (Table 7 window) [-]")
     plan_g_per_km: float = Field(100.0, gt=0, description="hydrogen per km planned before a leg has been "
                                                           "driven [g/km]")
-    refuel_min: float = Field(15.0, ge=0, description="time of a refuelling stop [min]")
-    stop_below_bsoc: float = Field(0.0, ge=0, le=1, description="an optional area is not passed when the towed "
-                                   "battery's SOC is below this [-]; 0: the battery alone never makes the tractor "
-                                   "stop (under section 4.1's rules it sits at BSOCmin after one C-WTVC)")
+    refuel_min: float = Field(15.0, ge=0, description="time of a refuelling stop [min]; assumption: a heavy "
+                                                       "truck's 700 bar fill of about 80 kg at about 5 kg/min")
+    stop_below_bsoc: float | None = Field(
+        None, ge=0, le=1, description="the towed battery at or below this SOC is a reason to stop at an optional "
+                                      "area with chargers (section 2: 'hydrogen and battery power levels') [-]; "
+                                      "by default BSOCmin (TruckSpec.bsoc_min) plus the strategy's band, the floor "
+                                      "the strategy holds the battery at; 0: never")
 
     @model_validator(mode="after")
     def _tank(self):
@@ -155,7 +211,11 @@ class Route(_Model):
 
     name: str = Field("route", description="name of the route")
     tractor: Tractor = Field(default_factory=Tractor, description="the tractor at the start")
-    charger_efficiency: float = Field(0.95, gt=0, le=1, description="grid-to-battery efficiency of the chargers [-]")
+    charger_efficiency: float = Field(0.95, gt=0, le=1, description="grid-to-battery efficiency of the chargers [-]; "
+                                                                    "assumption: a DC fast charger's")
+    round_trip: bool = Field(False, description="after the last node, the tractors drive back to the first along "
+                                                "the same nodes and legs (section 2: 'repeated when it travels back "
+                                                "from B to A')")
     nodes: tuple[Node, ...] = Field(min_length=2, description="start, storage areas, destination")
     legs: tuple[Leg, ...] = Field(min_length=1, description="legs in route order")
 
@@ -359,19 +419,22 @@ def fig3() -> Route:
     From the paper: the distances A–2 (600 km) and 2–3 (200 km), the facilities (2: charging,
     no hydrogen; 3: hydrogen), the swaps (2: charged battery trailers; 3: ordinary trailers),
     the start with a full tank and charged batteries, area 1 skipped, about 1000 km a day.
-    Assumptions: area 1 half-way to area 2 (300 km), with a charger and no hydrogen; area 4
-    200 km after area 3 (1000 km in all); a "fully charged" battery at BSOCmax = 0.8
-    (Table 6's window); charger power 150 kW at area 2 and 120 kW at area 1; the tank holds
-    90 kg (the model's stack uses about 98 g per km of C-WTVC profile: the 800 km to the first
-    hydrogen station need about 78 kg), reserve 5 kg; 30 min stops.
+    Assumptions: area 1 half-way to area 2 (300 km), with neither chargers nor hydrogen (the
+    paper names chargers at area 2 only; with chargers there, the battery at its floor
+    would be a reason to stop, `Tractor.stop_below_bsoc`); area 4 200 km after area 3 (1000 km
+    in all); a "fully charged" battery at BSOCmax = 0.8 (Table 6's window); charger power
+    150 kW at area 2 and area 4; the tank holds 90 kg, reserve 5 kg; 30 min stops.  No return
+    trip (``round_trip = false``): on the C-WTVC the 1000 km out take more than a day
+    (docs/truck_transport.md), so the day does not allow B → A.
     """
     data = {
         "name": "fig3",
+        "round_trip": False,
         "tractor": {"tank_kg": 90.0, "reserve_kg": 5.0, "usoc": 0.7},
         "nodes": [
             {"name": "A", "hydrogen": True, "swap": "none",
              "trailers": [{"id": "A-1", "soc": 0.8}]},
-            {"name": "area 1", "charging_kw": 120.0, "optional": True,
+            {"name": "area 1", "optional": True,
              "trailers": [{"id": "S1-1", "soc": 0.8}]},
             {"name": "area 2", "charging_kw": 150.0, "swap": "charged",
              "trailers": [{"id": "S2-1", "soc": 0.8}, {"id": "S2-2", "soc": 0.8}]},

@@ -3,25 +3,37 @@
 A `models.truck.route.Route` gives the nodes and legs.  `run_day` drives one tractor, or a
 fleet sharing the storage areas' trailer pools, leg by leg:
 
-* each leg is one closed-loop run of the truck (`models.truck.control.controlled`, the
-  strategy keeping its limits) on the leg's profile, in the configuration of that leg:
-  three sources with a battery trailer, the fuel cell + ultracapacitor form with an
-  ordinary trailer (Configuration ``battery=False``);
+* each leg is a closed-loop run of the truck (`models.truck.control.controlled`, the
+  strategy keeping its limits) in the configuration of that leg: three sources with a
+  battery trailer, the fuel cell + ultracapacitor form with an ordinary trailer
+  (Configuration ``battery=False``);
+* a leg is driven to its node (`run_leg`): its profile covers the leg's distance exactly
+  and brakes to a stop at the node (`to_node`, `motorway_leg`); where the governor held the
+  truck back, the run goes on past the profile's time over the same rule for the distance
+  left, until the node is reached (`NODE_TOLERANCE_M`);
+* the leg's grade profile (`models.truck.route.Leg.grade`) reaches the road load
+  (`models.truck.components.GradedRoad`), mapped onto time by the vehicle's positions;
 * the tractor's state carries across legs: the hydrogen in its tank (the stack's
   hydrogen of eq. (15) is drawn from it), its ultracapacitor's USOC, and the battery of the
   trailer it tows (its SOC and Aheff go with the trailer);
-* at each node the decisions of section 2, in this order: pass an optional storage area
-  when the hydrogen to the next stop and the battery allow (no stop); refuel (to a full
-  tank) at a hydrogen station when the hydrogen after the next leg would fall below the
-  reserve; swap for what the freight asks (``swap``): charged battery trailers where they
-  wait (the one with the highest SOC, if above the towed one's), or ordinary trailers;
-  trailers left in a pool are charged there while parked (``charging_kw``, the route's
-  charger efficiency, up to BSOCmax);
+* at each node the decisions of section 2, in this order: deliver freight relayed for
+  this area; pass an optional storage area when the hydrogen to the next stop allows, the
+  towed battery is above its floor or the area has no chargers (``stop_below_bsoc``, by
+  default BSOCmin plus the strategy's band), and no relayed freight is for it — its freight
+  then goes on to the next stop, where the next vehicle of the convoy leaving that stop
+  for it takes it back (`Relay`); refuel (to a full tank) at a hydrogen station when the
+  hydrogen after the next leg would fall below the reserve; swap for what the freight asks
+  (``swap``): ordinary trailers, or the charged battery trailer with the highest SOC where
+  it beats the towed one's by more than 0.05 (a hysteresis: no swap for a trailer barely
+  better); charge the towed battery during the stop where there are chargers
+  (``charge_towed``); trailers left in a pool are charged there while parked
+  (``charging_kw``, the route's charger efficiency, up to BSOCmax);
+* a round trip (``round_trip``) drives the nodes back to the first (`there_and_back`);
 * whatever is left uncovered (a tank that runs dry, a pool without the trailer asked
-  for, hydrogen below the reserve where there is no station, a leg whose run did not hold
-  its bus — its voltage, or in the coarse mode, where the bus is static, its energy balance
-  and a physical USOC) is a message in the day's log; a dry tank or a lost bus ends that
-  tractor's day.
+  for, hydrogen below the reserve where there is no station, a leg that does not reach its
+  node, a leg whose run did not hold its bus — its voltage, or in the coarse mode, where
+  the bus is static, its energy balance and a physical USOC) is a message in the day's
+  log; a dry tank, a leg short of its node or a lost bus ends that tractor's day.
 
 The fuel cell + ultracapacitor form (an ordinary trailer) holds its bus with a loaded
 trailer under the strategy's added rule 4 (`models.truck.strategy`): the stack carries the
@@ -31,9 +43,9 @@ hold its bus is still reported, not used.
 
 Assumptions: the planning consumption of a leg is the tractor's mean consumption so far
 (``plan_g_per_km`` before its first leg); the hydrogen of each leg is the stack's, eq.
-(15); each leg starts and ends at standstill (the C-WTVC repeated is cut at its first
-standstill past the leg's distance, so a leg may be driven a little longer than its
-distance; a motorway profile ends exactly at it); the fuel cell restarts on each leg.
+(15); each leg starts and ends at standstill, the stop at a node braked at the profile's
+``accel_ms2`` (0.4 m/s²); the fuel cell restarts on each leg; the tractors of a fleet leave
+``headway_min`` apart (20 min by default, an assumption).
 
 The legs of different tractors run on a thread pool (their compiled loops release the
 GIL); the node events are then taken in the order of arrival, so that tractors share
@@ -41,8 +53,9 @@ the pools as they would in time.
 """
 from __future__ import annotations
 
-import math
+import copy
 import functools
+import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 
@@ -50,6 +63,8 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 from emr.errors import EMRError
+from emr.export import audit_names
+from emr.results import Result
 from emr.study import connect
 
 from diagrams.view import Run, run_data
@@ -74,20 +89,72 @@ BUS_BALANCE = 0.01
 
 
 # --- profiles -----------------------------------------------------------------------------------
-def cwtvc_leg(cycle: DrivingCycle, distance_km: float) -> DrivingCycle:
-    """``cycle`` repeated, cut at its first standstill at or past ``distance_km``."""
+#: Standstill held at the end of a leg's profile, so that the vehicle stops within it [s].
+END_HOLD_S = 10.0
+#: A leg is at its node when the distance left is below this [m].
+NODE_TOLERANCE_M = 1.0
+#: Top-up runs a leg may take to reach its node before it is reported short of it.
+MAX_TOP_UPS = 25
+#: A waiting battery trailer is hooked when its SOC beats the towed one's by more than this [-]
+#: (assumption: a hysteresis, no swap for a trailer barely better).
+SWAP_MARGIN = 0.05
+#: Passes of a graded leg, each mapping the grade onto time by the previous pass's positions.
+GRADE_PASSES = 4
+#: A graded leg's positions agree from one pass to the next within this [m].
+GRADE_TOLERANCE_M = 5.0
+
+
+def stop_at(v0: float, s: float, a: float, v_cap: float) -> tuple[list[float], list[float]]:
+    """Times from 0 [s] and speeds [m/s]: from ``v0`` to a standstill exactly ``s`` metres on.
+
+    Accelerate at ``a`` to the peak :math:`v_p = \\min(\\max(v_{cap}, v_0), \\sqrt{(2 a s + v_0^2)/2})`,
+    cruise at it when it is capped, brake at ``a``; from a speed that cannot stop within
+    ``s`` at ``a``, brake at :math:`v_0^2 / 2s`.  The speed is piecewise linear, so its
+    trapezoid integral is exactly ``s``.
+    """
+    if v0 > 0 and v0 * v0 / (2.0 * a) >= s:
+        return [0.0, 2.0 * s / v0], [v0, 0.0]
+    vp = min(max(v_cap, v0), math.sqrt((2.0 * a * s + v0 * v0) / 2.0))
+    cruise = (s - (vp * vp - v0 * v0) / (2.0 * a) - vp * vp / (2.0 * a)) / vp
+    t, v = [0.0], [v0]
+    if vp > v0:
+        t.append((vp - v0) / a)
+        v.append(vp)
+    if cruise > 1e-9:
+        t.append(t[-1] + cruise)
+        v.append(vp)
+    t.append(t[-1] + vp / a)
+    v.append(0.0)
+    return t, v
+
+
+def to_node(cycle: DrivingCycle, distance_km: float, accel_ms2: float) -> DrivingCycle:
+    """``cycle`` repeated until it reaches ``distance_km``, where it brakes to stop at the node.
+
+    From the last sample from which braking at ``accel_ms2`` still stops short of the node,
+    the profile goes on with `stop_at` (no faster than the cycle's next sample) and stands
+    still `END_HOLD_S` at the node: it covers ``distance_km`` exactly.
+    """
     one = cycle.distance_km
     if one <= 0:
         raise EMRError(f"cycle '{cycle.name}' covers no distance")
     n = max(1, math.ceil(distance_km / one)) + 1
     T = float(cycle.time_s[-1] - cycle.time_s[0])
     t = np.concatenate([cycle.time_s[:-1] - cycle.time_s[0] + k * T for k in range(n)] + [[n * T]])
-    v = np.concatenate([cycle.speed_kmh[:-1]] * n + [[cycle.speed_kmh[-1]]])
-    x = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / 3.6 * np.diff(t)))) / 1e3
-    k = int(np.searchsorted(x, distance_km))
-    stops = np.nonzero((v <= 0.0) & (np.arange(v.size) >= k))[0]
-    end = int(stops[0]) if stops.size else v.size - 1
-    return DrivingCycle(f"{cycle.name} to {distance_km:g} km", t[:end + 1], v[:end + 1])
+    v = np.concatenate([cycle.speed_kmh[:-1]] * n + [[cycle.speed_kmh[-1]]]) / 3.6
+    x = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+    d = distance_km * 1e3
+    k = int(np.argmax(x + v * v / (2.0 * accel_ms2) >= d))   # the first sample braking from which passes the node
+    j = k - 1
+    ts, vs = stop_at(float(v[j]), d - float(x[j]), accel_ms2, max(float(v[j]), float(v[k])))
+    tt = np.concatenate((t[:j + 1], t[j] + np.array(ts[1:]), [t[j] + ts[-1] + END_HOLD_S]))
+    vv = np.concatenate((v[:j + 1], vs[1:], [0.0])) * 3.6
+    return DrivingCycle(f"{cycle.name} to {distance_km:g} km", tt, vv)
+
+
+def cwtvc_leg(cycle: DrivingCycle, distance_km: float, accel_ms2: float = 0.4) -> DrivingCycle:
+    """The C-WTVC profile of a leg: ``cycle`` repeated to the node (`to_node`)."""
+    return to_node(cycle, distance_km, accel_ms2)
 
 
 def motorway_leg(distance_km: float, profile: Profile) -> DrivingCycle:
@@ -99,14 +166,11 @@ def motorway_leg(distance_km: float, profile: Profile) -> DrivingCycle:
     pieces = [every] * (n - 1) + [distance_km - every * (n - 1)]
     t, s = [0.0, 5.0], [0.0, 0.0]
     for k, length in enumerate(pieces):
-        d = length * 1e3
-        vp = min(v, math.sqrt(a * d))            # the peak if the piece is too short to cruise
-        ta = vp / a
-        tc = (d - vp * ta) / vp
+        ts, vs = stop_at(0.0, length * 1e3, a, v)
         t0 = t[-1]
-        t += [t0 + ta, t0 + ta + tc, t0 + 2 * ta + tc]
-        s += [vp * 3.6, vp * 3.6, 0.0]
-        pause = profile.stop_s if k < len(pieces) - 1 else 5.0
+        t += [t0 + x for x in ts[1:]]
+        s += [x * 3.6 for x in vs[1:]]
+        pause = profile.stop_s if k < len(pieces) - 1 else END_HOLD_S
         t.append(t[-1] + max(pause, 1.0))
         s.append(0.0)
     keep = np.concatenate(([True], np.diff(t) > 1e-9))
@@ -114,9 +178,10 @@ def motorway_leg(distance_km: float, profile: Profile) -> DrivingCycle:
                         np.array(s)[keep])
 
 
-def leg_profile(route: Route, k: int, cycle: DrivingCycle | None) -> DrivingCycle:
-    """The speed profile of leg ``k`` of ``route``: a motorway leg (`motorway_leg`) or C-WTVC
-    repeated over its distance (`cwtvc_leg`).
+def leg_profile(route: Route, k: int, cycle: DrivingCycle | None, distance_km: float | None = None) -> DrivingCycle:
+    """The speed profile of leg ``k`` of ``route`` to its node: a motorway leg (`motorway_leg`) or
+    C-WTVC repeated over its distance (`cwtvc_leg`); with ``distance_km``, the profile of the
+    leg's last ``distance_km`` (a top-up, by the same rule).
 
     Raises
     ------
@@ -124,12 +189,13 @@ def leg_profile(route: Route, k: int, cycle: DrivingCycle | None) -> DrivingCycl
         The leg follows the C-WTVC and no cycle table was given.
     """
     leg = route.legs[k]
+    km = leg.distance_km if distance_km is None else distance_km
     if leg.profile.kind == "motorway":
-        return motorway_leg(leg.distance_km, leg.profile)
+        return motorway_leg(km, leg.profile)
     if cycle is None:
         raise EMRError(f"route '{route.name}': legs[{k}] ({leg.from_} → {leg.to}) follows the C-WTVC: give its "
                        "table with --cycle FILE (it is not distributed with the project)")
-    return cwtvc_leg(cycle, leg.distance_km)
+    return cwtvc_leg(cycle, km, leg.profile.accel_ms2)
 
 
 # --- state ----------------------------------------------------------------------------------------
@@ -181,7 +247,9 @@ class LegRecord:
     bsoc: tuple[float, float] | None
     usoc: tuple[float, float]
     fc_degradation_pct: float
+    #: The leg's time over its profile's: what the truck took longer to reach the node [s].
     time_behind_s: float
+    #: Distance still to drive to the node when the profile's time ran out [m].
     distance_behind_m: float
     time_limited_s: float
     energy_balance_max_rel_error: float
@@ -190,6 +258,10 @@ class LegRecord:
     #: stores nothing when its loop is static: the sources must have given what it passed on).
     bus_balance: float = 0.0
     friction_kj: float = 0.0
+    #: Runs that continued the leg past its profile's time, to the node (`run_leg`).
+    top_ups: int = 0
+    #: Electric energy each source gave its inductor over the leg (the energy audit) [kJ].
+    source_kj: dict = field(default_factory=dict)
     valid: bool = True
     trace: dict = field(default_factory=dict, repr=False)
 
@@ -207,6 +279,19 @@ class Event:
 
 
 @dataclass
+class Relay:
+    """Freight for a passed area, left at the next stop for a vehicle of the convoy to take back."""
+
+    freight_for: str
+    left_at: str
+    by_tractor: str
+    time_s: float
+    picked_by: str | None = None
+    relayed_by: str | None = None
+    relayed_s: float | None = None
+
+
+@dataclass
 class Day:
     """The legs, the events and the pools at the end of a day."""
 
@@ -215,6 +300,7 @@ class Day:
     events: list[Event]
     pools: dict[str, list[TrailerState]]
     tractors: list[TractorState]
+    relays: list[Relay] = field(default_factory=list)
 
     @property
     def uncovered(self) -> list[Event]:
@@ -231,28 +317,46 @@ class Day:
                 "legs": [{k: v for k, v in asdict(g).items() if k != "trace"} for g in self.legs],
                 "events": [asdict(e) for e in self.events],
                 "uncovered": [f"{e.tractor} at {e.node}: {e.what}" for e in self.uncovered],
-                "pools": {n: [asdict(t) for t in ts] for n, ts in self.pools.items()}}
+                "pools": {n: [asdict(t) for t in ts] for n, ts in self.pools.items()},
+                "relays": [asdict(r) for r in self.relays]}
 
     def table(self) -> str:
-        head = (f"{'tractor':<8}{'leg':<22}{'config':<13}{'km':>7}{'H2 g':>9}{'bat Ah':>8}{'Aheff':>8}"
-                f"{'BSOC':>13}{'FC deg %':>10}{'behind s':>9}")
+        """The per-leg table: distance asked and driven, hydrogen, battery, time over the profile."""
+        head = (f"{'tractor':<8}{'leg':<22}{'config':<10}{'km asked':>9}{'km driven':>10}{'H2 g':>9}{'bat Ah':>8}"
+                f"{'Aheff':>8}{'BSOC':>13}{'FC deg %':>10}{'behind s':>9}{'top-ups':>8}")
         rows = [head]
         for g in self.legs:
             bsoc = f"{g.bsoc[0]:.3f}→{g.bsoc[1]:.3f}" if g.bsoc else "–"
-            rows.append(f"{g.tractor:<8}{(g.start + ' → ' + g.end)[:21]:<22}{g.configuration:<13}"
-                        f"{g.driven_km:>7.1f}{g.h2_g:>9.0f}{g.battery_ah:>8.1f}{g.battery_aheff_ah:>8.1f}"
-                        f"{bsoc:>13}{g.fc_degradation_pct:>10.4f}{max(g.time_behind_s, 0.0):>9.0f}"
+            rows.append(f"{g.tractor:<8}{(g.start + ' → ' + g.end)[:21]:<22}{g.configuration:<10}"
+                        f"{g.distance_km:>9.1f}{g.driven_km:>10.1f}{g.h2_g:>9.0f}{g.battery_ah:>8.1f}"
+                        f"{g.battery_aheff_ah:>8.1f}{bsoc:>13}{g.fc_degradation_pct:>10.4f}"
+                        f"{max(g.time_behind_s, 0.0):>9.0f}{g.top_ups:>8d}"
                         + ("" if g.valid else "  not valid (bus lost)"))
         return "\n".join(rows)
 
 
 # --- one leg ----------------------------------------------------------------------------------------
 def run_leg(profile: DrivingCycle, tractor: TractorState, spec: TruckSpec, *, dt: float | None = None,
-            coarse: bool = True):
-    """One closed-loop run of ``tractor`` (and its trailer) over ``profile``; returns (result, cfg, spec).
+            coarse: bool = True, distance_km: float | None = None, top_up=None, grade=None):
+    """Closed-loop run of ``tractor`` (and its trailer) over ``profile`` to its node.
 
-    ``coarse``: the coarse mode (`models.truck.control.coarse`) at ``dt`` = `COARSE_DT`, else
-    the closed loop as derived at the study's fine step `FINE_DT` (``dt`` overrides either).
+    Returns (result, cfg, spec, top_ups).  ``coarse``: the coarse mode
+    (`models.truck.control.coarse`) at ``dt`` = `COARSE_DT`, else the closed loop as derived
+    at the study's fine step `FINE_DT` (``dt`` overrides either).
+
+    The leg is driven until ``distance_km`` is covered: where the vehicle fell behind its
+    profile (the governor holds it to what the sources give), the run goes on from where it
+    stopped over ``top_up(km_left)`` — the leg's profile rule for the distance left, ending
+    at the node — until less than `NODE_TOLERANCE_M` is left.  The runs continue one
+    another (states, strategy, the energy audit's integrals) and are joined into one
+    result.  Without ``distance_km`` the run ends with the profile.
+
+    ``grade(x_m)`` is the road's grade at distances from the leg's start (`Leg.grade_at`):
+    it reaches the road load (input ``road.grade``, `models.truck.components.GradedRoad`)
+    and the demand the strategy's averages are designed from.  Its time table follows the
+    vehicle: first where the profile would put it, then, pass after pass (at most
+    `GRADE_PASSES`), where the previous pass's vehicle was, until the positions agree within
+    `GRADE_TOLERANCE_M`.
     """
     dt = dt or (COARSE_DT if coarse else FINE_DT)
     tl = tractor.trailer
@@ -262,20 +366,111 @@ def run_leg(profile: DrivingCycle, tractor: TractorState, spec: TruckSpec, *, dt
                                        "initial_bsoc": tl.soc if tl is not None and tl.battery else
                                        spec.initial_bsoc})
     m_tl = (tl.mass_kg if tl.mass_kg is not None else spec.m_trailer_loaded) if tl else 0.0
-    t, p = cycle_demand(profile, leg_spec, m_tl)
+    x_profile = _positions(profile.time_s, profile.speed_ms)
+    t, p = cycle_demand(profile, leg_spec, m_tl, None if grade is None else grade(x_profile))
     g, inputs = controlled(cfg, leg_spec, profile, t=t, p_req=p)
     if coarse:
         g = coarse_loop(g)
     sim = g.compile(dt=dt, method="euler")
-    t_end = float(profile.time_s[-1])
-    # a whole number of steps
-    t_end = round(t_end / dt) * dt
-    res = sim.run(t_end, inputs, t_start=0.0, log_dt=max(LEG_LOG_DT, dt))
-    return res, cfg, leg_spec
+    log_dt = max(LEG_LOG_DT, dt)
+    where = None               # (t, x) of the vehicle in the previous pass
+    for _ in range(GRADE_PASSES if grade is not None else 1):
+        parts = _drive_to_node(sim, inputs, profile, dt, log_dt, distance_km, top_up, grade, where)
+        out = _joined(parts)
+        x = _positions(out.t, out["chassis.v"])
+        if where is not None and np.max(np.abs(x - np.interp(out.t, *where))) < GRADE_TOLERANCE_M:
+            break
+        where = (out.t, x)
+    res = parts[0]
+    # where the profile left the vehicle: its time, and the distance to the node then
+    out.info.update(profile_end_s=float(res.t[-1]),
+                    short_at_profile_end_m=(distance_km * 1e3 - _driven_m(res)) if distance_km else 0.0)
+    return out, cfg, leg_spec, len(parts) - 1
 
 
-def _record(name, k, route, profile, res, cfg, spec, tractor: TractorState, h2_before) -> LegRecord:
+def _positions(t, v) -> np.ndarray:
+    t, v = np.asarray(t, float), np.asarray(v, float)
+    return np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))))
+
+
+def _grade_input(grade, t0: float, t_end: float, x0: float, piece: DrivingCycle, where) -> dict:
+    # the grade under the vehicle on a 1 s grid: where the previous pass had it, or where
+    # the piece's profile would put it from x0 on
+    tg = np.append(np.arange(t0, t_end, 1.0), t_end)
+    if where is not None:
+        x = np.interp(tg, *where)
+    else:
+        tp = np.asarray(piece.time_s) + t0
+        x = x0 + _positions(tg, np.interp(tg, tp, np.asarray(piece.speed_ms)))
+    return {"road.grade": (tg, grade(x))}
+
+
+def _drive_to_node(sim, inputs, profile, dt, log_dt, distance_km, top_up, grade, where) -> list:
+    t_end = round(float(profile.time_s[-1]) / dt) * dt
+    ins = dict(inputs)
+    if grade is not None:
+        ins.update(_grade_input(grade, 0.0, t_end, 0.0, profile, where))
+    parts = [sim.run(t_end, ins, t_start=0.0, log_dt=log_dt)]
+    if distance_km is None or top_up is None:
+        return parts
+    done = _driven_m(parts[0])
+    while distance_km * 1e3 - done > NODE_TOLERANCE_M and len(parts) <= MAX_TOP_UPS:
+        piece = top_up((distance_km * 1e3 - done) / 1e3)
+        t0 = float(parts[-1].t[-1])
+        t_end = round((t0 + float(piece.time_s[-1])) / dt) * dt
+        ins = _shifted(inputs, profile, piece, t0)
+        if grade is not None:
+            ins.update(_grade_input(grade, t0, t_end, done, piece, where))
+        parts.append(sim.run(t_end, ins, initial=parts[-1], log_dt=log_dt))
+        done += _driven_m(parts[-1])
+    return parts
+
+
+def _driven_m(res) -> float:
+    return float(trapezoid(res["chassis.v"], res.t))
+
+
+def _shifted(inputs: dict, profile: DrivingCycle, piece: DrivingCycle, t0: float) -> dict:
+    # the inputs that are the profile (now, and one strategy sample ahead), replaced by the
+    # piece from t0 on; the others unchanged
+    out = dict(inputs)
+    n = profile.time_s.size
+    for key, val in inputs.items():
+        if not (isinstance(val, tuple) and len(val) == 2 and np.shape(val[0]) == (n,)):
+            continue
+        lead = float(val[0][0]) - float(profile.time_s[0])
+        if np.allclose(np.asarray(val[0]) - lead, profile.time_s):
+            out[key] = (np.asarray(piece.time_s) + t0 + lead, np.asarray(piece.speed_ms))
+    return out
+
+
+def _joined(parts: list) -> Result:
+    """Continued runs as one result: rows after the first part's, audit integrals accumulated."""
+    if len(parts) == 1:
+        return parts[0]
+    first = parts[0]
+    names = first.names
+    audit = [names.index(n) for n in audit_names(first)]
+    rows = [first.data]
+    offset = first.data[-1, audit].copy()
+    for r in parts[1:]:
+        d = r.data[1:].copy() if np.isclose(r.t[0], rows[-1][-1, 0]) else r.data.copy()
+        d[:, audit] += offset
+        offset = d[-1, audit].copy()
+        rows.append(d)
+    info = dict(first.info)
+    for k in ("wall_s", "steps"):
+        if k in info:
+            info[k] = sum(r.info.get(k, 0) for r in parts)
+    out = copy.copy(first)
+    out.data, out.info = np.vstack(rows), info
+    out.saturations = [s for r in parts for s in r.saturations]
+    return out
+
+
+def _record(name, k, route, profile, res, cfg, spec, tractor: TractorState, h2_before, top_ups=0) -> LegRecord:
     m = metrics_of(res, cfg, spec)
+    audit = res.energy_audit()
     t = res.t
     h2_g = res.final("fc.m_h2") - float(res["fc.m_h2"][0])
     driven = float(trapezoid(res["chassis.v"], t)) / 1e3
@@ -296,11 +491,13 @@ def _record(name, k, route, profile, res, cfg, spec, tractor: TractorState, h2_b
         battery_ah=bat_ah, battery_aheff_ah=float(m.get("battery_aheff_ah", 0.0)),
         bsoc=(float(res["bat.soc"][0]), res.final("bat.soc")) if cfg.battery else None,
         usoc=(float(res["uc.usoc"][0]), res.final("uc.usoc")), fc_degradation_pct=float(m["fc_degradation_pct"]),
-        time_behind_s=float(m["time_behind_s"]), distance_behind_m=float(m["distance_behind_m"]),
+        time_behind_s=float(t[-1] - t[0]) - res.info.get("profile_end_s", float(t[-1] - t[0])),
+        distance_behind_m=float(res.info.get("short_at_profile_end_m", m["distance_behind_m"])), top_ups=top_ups,
         time_limited_s=float(m["time_limited_s"]),
         energy_balance_max_rel_error=float(m["energy_balance_max_rel_error"]),
         bus_voltage_range_v=(float(np.min(res["C_bus.u"])), float(np.max(res["C_bus.u"]))),
-        bus_balance=res.energy_audit().row("C_bus").relative_error, friction_kj=float(m["e_friction_kj"]),
+        bus_balance=audit.row("C_bus").relative_error,
+        source_kj={src: audit.row(src).e_out / 1e3 for src in ("fc", "bat", "uc") if src in res.graph.elements}, friction_kj=float(m["e_friction_kj"]),
         trace=trace)
 
 
@@ -324,10 +521,13 @@ DAY_VIEW_FRAMES = 400
 
 
 def drive_leg(name: str, k: int, route: Route, profile: DrivingCycle, tractor: TractorState, spec: TruckSpec,
-              dt: float | None = None, coarse: bool = True) -> LegRun:
-    """Run leg ``k`` of ``route`` for tractor ``name`` (`run_leg`) and keep what the day needs."""
-    res, cfg, leg_spec = run_leg(profile, tractor, spec, dt=dt, coarse=coarse)
-    rec = _record(name, k, route, profile, res, cfg, leg_spec, tractor, tractor.h2_kg)
+              dt: float | None = None, coarse: bool = True, cycle: DrivingCycle | None = None) -> LegRun:
+    """Run leg ``k`` of ``route`` for tractor ``name`` to its node (`run_leg`); keep what the day needs."""
+    res, cfg, leg_spec, top_ups = run_leg(profile, tractor, spec, dt=dt, coarse=coarse,
+                                          distance_km=route.legs[k].distance_km,
+                                          top_up=functools.partial(leg_profile, route, k, cycle),
+                                          grade=route.legs[k].grade_at if route.legs[k].grade else None)
+    rec = _record(name, k, route, profile, res, cfg, leg_spec, tractor, tractor.h2_kg, top_ups)
     # the leg on its EMR for the day's view (emr transport): plain data, as a worker sends it back
     rec.trace["view"] = run_data(Run(res, f"{name}, leg {k}: {rec.start} → {rec.end} ({rec.configuration})",
                                      start=rec.depart_s), frames=DAY_VIEW_FRAMES, columns=DAY_VIEW_FRAMES)
@@ -359,11 +559,17 @@ def _plan_kg(tractor: TractorState, route: Route, km: float) -> float:
     return rate * km
 
 
-def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec, events: list[Event]) -> None:
+def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec, events: list[Event],
+             relays: list) -> None:
     """Decisions of section 2 on arriving at node ``j`` (before leg ``j``)."""
     node = route.nodes[j]
     now = tractor.clock_s
     say = lambda what, bad=False: events.append(Event(tractor.name, now, node.name, what, bad))  # noqa: E731
+    # freight relayed for this area: the tractor stops and delivers it
+    freight = [r for r in relays if r.picked_by == tractor.name and r.relayed_by is None and r.freight_for == node.name]
+    for r in freight:
+        r.relayed_by, r.relayed_s = tractor.name, now
+        say(f"delivered the freight for '{node.name}' relayed from '{r.left_at}' (left there by {r.by_tractor})")
     if j == len(route.nodes) - 1:
         say(f"arrived with {tractor.h2_kg:.1f} kg H2"
             + (f", trailer {tractor.trailer.id}" + (f" at BSOC {tractor.trailer.soc:.3f}" if tractor.trailer.battery
@@ -371,20 +577,29 @@ def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec
         return
     # the next stop: the next node that is not passed
     stretch = route.legs[j].distance_km
-    for k in range(j + 1, len(route.nodes) - 1):
-        if not route.nodes[k].optional:
-            break
+    k = j + 1
+    while k < len(route.nodes) - 1 and route.nodes[k].optional:
         stretch += route.legs[k].distance_km
+        k += 1
     need_next = _plan_kg(tractor, route, route.legs[j].distance_km)
+    tl = tractor.trailer
     if node.optional and j > 0:
-        tl = tractor.trailer
-        low_battery = tl is not None and tl.battery and tl.soc < route.tractor.stop_below_bsoc
+        # the battery at the floor the strategy holds it at is a reason to stop where chargers are
+        floor = route.tractor.stop_below_bsoc
+        floor = spec.bsoc_min + spec.soc_band if floor is None else floor
+        low_battery = tl is not None and tl.battery and tl.soc <= floor and node.charging_kw > 0
         h2_ok = tractor.h2_kg - _plan_kg(tractor, route, stretch) >= route.tractor.reserve_kg
-        if h2_ok and not low_battery:
+        if h2_ok and not low_battery and not freight:
             say(f"passed without stopping: {tractor.h2_kg:.1f} kg H2 reach the next stop "
                 f"({stretch:.0f} km, ~{_plan_kg(tractor, route, stretch):.1f} kg)"
-                + (f", BSOC {tl.soc:.3f}" if tl is not None and tl.battery else ""))
+                + (f", BSOC {tl.soc:.3f}" if tl is not None and tl.battery else "")
+                + f"; its freight for '{node.name}' goes on to '{route.nodes[k].name}', to be relayed back by the "
+                  "convoy")
+            relays.append(Relay(node.name, route.nodes[k].name, tractor.name, now))
             return
+        say("stopped: " + ("freight relayed for this area" if freight else
+                           f"BSOC {tl.soc:.3f} at or below {floor:.3f}, chargers here" if low_battery else
+                           f"{tractor.h2_kg:.1f} kg H2 would not reach the next stop with the reserve"))
     dwell = node.dwell_min * 60.0 if j > 0 else 0.0
     # hydrogen
     if tractor.h2_kg - need_next < route.tractor.reserve_kg:
@@ -413,11 +628,32 @@ def _at_node(tractor: TractorState, j: int, route: Route, pools, spec: TruckSpec
     elif node.swap == "charged":
         batteries = sorted((t for t in pool if t.battery), key=lambda t: -t.soc)
         best = batteries[0] if batteries else None
-        if best is not None and (tl is None or not tl.battery or best.soc > tl.soc + 0.05):
+        if best is not None and (tl is None or not tl.battery or best.soc > tl.soc + SWAP_MARGIN):
             _swap(tractor, pool, best, now, say)
         elif best is None:
             say("no battery trailer waits here: kept trailer " + (tl.id if tl else "none"))
+    dwell = _charge_towed(tractor, node, route, spec, dwell, say)
     tractor.clock_s = now + dwell
+
+
+def _charge_towed(tractor: TractorState, node, route: Route, spec: TruckSpec, dwell: float, say) -> float:
+    """The towed battery charged during a stop at chargers; returns the stop's time [s].
+
+    ``charge_towed = "dwell"``: for the stop's time; ``"full"``: to BSOCmax, the stop lasting
+    as long as that takes, :math:`\\Delta t = (SOC_{max} - SOC) E / (P \\eta)`.
+    """
+    tl = tractor.trailer
+    if tl is None or not tl.battery or node.charging_kw <= 0 or node.charge_towed == "no" or tl.soc >= spec.bsoc_max:
+        return dwell
+    e_pack = LithiumPack("bat").nominal_energy()
+    rate = node.charging_kw * 1e3 * route.charger_efficiency / e_pack          # SOC per second
+    if node.charge_towed == "full":
+        dwell = max(dwell, (spec.bsoc_max - tl.soc) / rate)
+    soc = min(spec.bsoc_max, tl.soc + rate * dwell)
+    say(f"charged the towed battery of {tl.id} from BSOC {tl.soc:.3f} to {soc:.3f} during the {dwell / 60.0:.0f} min "
+        f"stop ({node.charging_kw:g} kW, efficiency {route.charger_efficiency:g})")
+    tractor.trailer = TrailerState(tl.id, True, soc, tl.mass_kg, tl.aheff_ah, tl.parked_at)
+    return dwell
 
 
 def _swap(tractor: TractorState, pool: list, pick: TrailerState, now: float, say) -> None:
@@ -444,7 +680,8 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
     cycle : DrivingCycle, optional
         The C-WTVC, needed by legs whose profile is ``cwtvc``.
     tractors : int
-        Fleet size; the tractors leave the start ``headway_min`` apart.
+        Fleet size; the tractors leave the start ``headway_min`` apart (20 min by default:
+        an assumption, the paper gives no headway).
     coarse : bool
         Coarse mode (`models.truck.control.coarse` at `COARSE_DT`: the double layer
         quasi-static, the current and bus loops static) or the study's fine step.
@@ -459,6 +696,9 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
     spec = spec or TruckSpec()
     if tractors < 1:
         raise EMRError(f"tractors = {tractors}: give at least 1")
+    if route.round_trip:
+        route = there_and_back(route)
+    relays: list[Relay] = []
     profiles = [leg_profile(route, k, cycle) for k in range(len(route.legs))]
     pools = {n.name: [TrailerState(t.id, t.battery, t.soc, t.mass_kg) for t in n.trailers] for n in route.nodes}
     events: list[Event] = []
@@ -479,7 +719,7 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
     elif scheduler not in (None, "threads"):
         client, cluster = connect(scheduler, workers)
     try:
-        _drive_fleet(route, fleet, pools, profiles, spec, dt, coarse, workers, client, records, events)
+        _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers, client, records, events, relays)
     finally:
         if client is not None and client is not scheduler:
             client.close()
@@ -487,22 +727,39 @@ def run_day(route: Route, cycle: DrivingCycle | None = None, *, tractors: int = 
             cluster.close()
     for tr in fleet:
         if not tr.stopped:
-            _at_node(tr, len(route.nodes) - 1, route, pools, spec, events)
+            _at_node(tr, len(route.nodes) - 1, route, pools, spec, events, relays)
     # the pools at the end of the day: trailers charged until the last arrival
     end = max(t.clock_s for t in fleet)
     for node in route.nodes:
         pools[node.name] = [_charged(t, node, end, route, spec) for t in pools[node.name]]
-    return Day(route, records, sorted(events, key=lambda e: e.time_s), pools, fleet)
+    for r in relays:
+        if r.relayed_by is None:
+            events.append(Event(r.by_tractor, end, r.left_at, f"the freight for '{r.freight_for}' waits at "
+                                f"'{r.left_at}' for a vehicle of the convoy driving to '{r.freight_for}'"))
+    return Day(route, records, sorted(events, key=lambda e: e.time_s), pools, fleet, relays)
 
 
-def _drive_fleet(route, fleet, pools, profiles, spec, dt, coarse, workers, client, records, events) -> None:
+def there_and_back(route: Route) -> Route:
+    """``route`` driven out and back: its nodes, then the same nodes back to the first, each leg
+    reversed (`models.truck.route.Leg.reversed`).  A node met twice is the same area (its pool,
+    its chargers); the destination is a stop of the day like the storage areas."""
+    nodes = route.nodes + tuple(reversed(route.nodes[:-1]))
+    legs = route.legs + tuple(leg.reversed() for leg in reversed(route.legs))
+    # node names repeat: built without the one-name-per-node check of `Route`
+    return Route.model_construct(**{**dict(route), "nodes": nodes, "legs": legs, "round_trip": False,
+                                    "name": f"{route.name} (there and back)"})
+
+
+def _drive_fleet(route, fleet, pools, profiles, cycle, spec, dt, coarse, workers, client, records, events,
+                 relays) -> None:
     # leg by leg: the node decisions in the order of arrival, then the legs of the fleet at once
     for j in range(len(route.legs)):
         # node decisions in the order of arrival
         for tr in sorted((t for t in fleet if not t.stopped), key=lambda t: t.clock_s):
-            _at_node(tr, j, route, pools, spec, events)
+            _at_node(tr, j, route, pools, spec, events, relays)
         active = [t for t in fleet if not t.stopped]
-        tasks = [functools.partial(drive_leg, tr.name, j, route, profiles[j], tr, spec, dt, coarse) for tr in active]
+        tasks = [functools.partial(drive_leg, tr.name, j, route, profiles[j], tr, spec, dt, coarse, cycle)
+                 for tr in active]
         for tr, run in zip(active, _run_all(tasks, client, workers)):
             h2_before = tr.h2_kg
             rec = run.record
@@ -525,6 +782,14 @@ def _drive_fleet(route, fleet, pools, profiles, spec, dt, coarse, workers, clien
                 tr.stopped = True
                 rec.valid = False
                 continue
+            short = rec.distance_km - rec.driven_km
+            if short * 1e3 > NODE_TOLERANCE_M:
+                # the truck did not reach the node (a vehicle that no longer moves): say so
+                events.append(Event(tr.name, tr.clock_s + rec.duration_s, route.legs[j].from_,
+                                    f"the leg to '{route.legs[j].to}' ended {short:.3f} km short of its node after "
+                                    f"{rec.top_ups} runs past its profile's time ({rec.driven_km:.3f} of "
+                                    f"{rec.distance_km:g} km driven): the day ends there", True))
+                tr.stopped = True
             if used > h2_before:
                 # where the tank ran dry
                 k = int(np.searchsorted(run.h2_used_kg, h2_before))
@@ -537,6 +802,12 @@ def _drive_fleet(route, fleet, pools, profiles, spec, dt, coarse, workers, clien
                 tr.stopped = True
             else:
                 tr.h2_kg = h2_before - used
+            for r in relays:
+                # the convoy's relay: the first vehicle leaving the area the freight was left at
+                # later takes it, and stops at its area to deliver it
+                if r.picked_by is None and r.left_at == rec.start and rec.depart_s >= r.time_s \
+                        and r.freight_for in [leg.to for leg in route.legs[j:]]:
+                    r.picked_by = tr.name
             tr.h2_used_kg += min(used, h2_before)
             tr.km += rec.driven_km
             tr.usoc = float(run.usoc[-1])
@@ -586,5 +857,6 @@ def plot_timeline(day: Day, path, tractor: str = "T1"):
     return path
 
 
-__all__ = ["COARSE_DT", "FINE_DT", "TrailerState", "TractorState", "LegRecord", "LegRun", "Event", "Day", "cwtvc_leg",
+__all__ = ["COARSE_DT", "FINE_DT", "END_HOLD_S", "NODE_TOLERANCE_M", "Relay", "TrailerState", "there_and_back",
+           "stop_at", "to_node", "TractorState", "LegRecord", "LegRun", "Event", "Day", "cwtvc_leg",
            "drive_leg", "motorway_leg", "leg_profile", "run_leg", "run_day", "plot_timeline"]
