@@ -36,9 +36,10 @@ fleet sharing the storage areas' trailer pools, leg by leg:
   log; a dry tank, a leg short of its node or a lost bus ends that tractor's day.
 
 The fuel cell + ultracapacitor form (an ordinary trailer) holds its bus with a loaded
-trailer under the strategy's added rule 4 (`models.truck.strategy`): the stack carries the
-demand and the truck falls behind its profile where the stack cannot; under section 4.1's
-rules alone (``TruckSpec(keep_limits=False)``) its bus collapses.  A leg whose run did not
+trailer under the strategy's addition ``fcuc_rule`` (`models.truck.strategy`): the stack
+carries the demand and the truck falls behind its profile where the stack cannot; without it
+(``TruckSpec(fcuc_rule=False)``, or section 4.1's rules alone, ``strategy="paper"``) its bus
+collapses.  A leg whose run did not
 hold its bus is still reported, not used.
 
 Assumptions: the planning consumption of a leg is the tractor's mean consumption so far
