@@ -37,9 +37,8 @@ fleet sharing the storage areas' trailer pools, leg by leg:
 
 The fuel cell + ultracapacitor form (an ordinary trailer) holds its bus with a loaded
 trailer under the strategy's addition ``fcuc_rule`` (`models.truck.strategy`): the stack
-carries the demand and the truck falls behind its profile where the stack cannot; without it
-(``TruckSpec(fcuc_rule=False)``, or section 4.1's rules alone, ``strategy="paper"``) its bus
-collapses.  A leg whose run did not
+carries the demand and the truck falls behind its profile where the stack cannot; under section 4.1's
+rules alone (``TruckSpec(strategy="paper")``) its bus collapses.  A leg whose run did not
 hold its bus is still reported, not used.
 
 Assumptions: the planning consumption of a leg is the tractor's mean consumption so far
