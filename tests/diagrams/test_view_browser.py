@@ -207,7 +207,10 @@ def test_clicking_shows_plots_with_a_cursor(browser, rlc_run, rlc_page_file):
     pg.page.wait_for_function("window.emrView.state.k > 0", timeout=10000)
     if pg.js("window.emrView.state.playing"):
         pg.page.click("#emr-play")
-    assert not pg.js("window.emrView.state.playing") and pg.js("window.emrView.state.k") > 0
+    # a play that reached the last frame between the check and the click starts again, and
+    # stops by itself at the end: either way it comes to rest past the first frame
+    pg.page.wait_for_function("!window.emrView.state.playing", timeout=20000)
+    assert pg.js("window.emrView.state.k") > 0
     # the energy flows are drawn
     assert pg.js("document.querySelectorAll('#emr-sankey .emr-flow').length") >= 4
     assert not pg.errors and not pg.requests
