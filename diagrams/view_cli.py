@@ -1,4 +1,6 @@
-"""``emr view RESULT... -o FILE.html``: a saved run drawn on its EMR, as one self-contained HTML page.
+"""The ``emr view`` command: saved runs drawn on their EMR, as one self-contained HTML page.
+
+``emr view RESULT [RESULT ...] -o FILE.html``.
 
 RESULT is a result saved by `emr.Result.save` (``.nc``, ``.parquet``, ``.csv`` with its
 ``.json``), which carries the model file of the graph that ran, or an output folder of
