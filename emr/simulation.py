@@ -1,4 +1,4 @@
-"""Compiled simulation of a checked graph: fixed-step Euler/RK4 or scipy's adaptive solvers.
+r"""Compiled simulation of a checked graph: fixed-step Euler/RK4 or scipy's adaptive solvers.
 
 ``Graph.compile()`` generates the loop (`emr.codegen`) and compiles it there: a relation
 numba cannot type is a `CompileError` naming the element and the relation, and the

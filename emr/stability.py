@@ -1,22 +1,22 @@
-"""The stable step of the explicit methods, from the Jacobian of the states.
+r"""The stable step of the explicit methods, from the Jacobian of the states.
 
-An explicit method advances a linear(ised) mode :math:`\\dot x = \\lambda x` by
-:math:`x_{k+1} = R(\\lambda\\,\\Delta t)\\,x_k`, with
+An explicit method advances a linear(ised) mode :math:`\dot x = \lambda x` by
+:math:`x_{k+1} = R(\lambda\,\Delta t)\,x_k`, with
 
-.. math:: R_{Euler}(z) = 1 + z, \\qquad R_{RK4}(z) = 1 + z + \\frac{z^2}{2} + \\frac{z^3}{6} + \\frac{z^4}{24},
+.. math:: R_{Euler}(z) = 1 + z, \qquad R_{RK4}(z) = 1 + z + \frac{z^2}{2} + \frac{z^3}{6} + \frac{z^4}{24},
 
-and stays bounded while :math:`|R(\\lambda\\,\\Delta t)| \\le 1`.  On the negative real
-axis that is :math:`|\\lambda|\\,\\Delta t \\le 2` for Euler and :math:`\\le 2.785` for
-RK4; for a damped oscillation :math:`\\lambda = -a \\pm i b` Euler needs
-:math:`\\Delta t \\le 2a/|\\lambda|^2`.  The stable step of a graph is the smallest such
-bound over the eigenvalues :math:`\\lambda_i` of the Jacobian
-:math:`J_{ij} = \\partial f_i/\\partial x_j` of its state derivatives.  Eigenvalues with
-:math:`\\mathrm{Re}\\,\\lambda \\ge 0` (a mode that grows or oscillates undamped in the
+and stays bounded while :math:`|R(\lambda\,\Delta t)| \le 1`.  On the negative real
+axis that is :math:`|\lambda|\,\Delta t \le 2` for Euler and :math:`\le 2.785` for
+RK4; for a damped oscillation :math:`\lambda = -a \pm i b` Euler needs
+:math:`\Delta t \le 2a/|\lambda|^2`.  The stable step of a graph is the smallest such
+bound over the eigenvalues :math:`\lambda_i` of the Jacobian
+:math:`J_{ij} = \partial f_i/\partial x_j` of its state derivatives.  Eigenvalues with
+:math:`\mathrm{Re}\,\lambda \ge 0` (a mode that grows or oscillates undamped in the
 model itself) set no bound.
 
 :math:`J` is taken as ``method="linear-implicit-euler"`` takes it in the generated loop
 (`emr.codegen.program.jacobian_function`): forward differences of the generated evaluation
-``_eval`` with the increment :math:`h_j = \\sqrt{\\epsilon}\\,\\max(|x_j|, 1)`
+``_eval`` with the increment :math:`h_j = \sqrt{\epsilon}\,\max(|x_j|, 1)`
 (`emr.codegen.JAC_REL_STEP`), the discrete states as they are.  A second set of
 differences, over :math:`10^{-4}\,\max(|x_j|, 1)` (`WIDE_REL`), keeps out the entries
 that depend on the increment: across a switch (``sign``, a power-direction test) the

@@ -165,6 +165,41 @@ def c_literal(value) -> str:
     return f"({text})" if text.startswith("-") else text
 
 
+#: Names a local of a relation may not keep in C: the C99 keywords, and the functions and
+#: macros of ``math.h`` and ``stdint.h`` that translated code calls (a local ``exp`` would
+#: hide the function).  Such a local is renamed with a trailing underscore (`_renamed_locals`).
+C_RESERVED = frozenset("""
+    auto break case char const continue default do double else enum extern float for goto if inline int long
+    register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while
+    _Bool _Complex _Imaginary bool true false NULL
+    acos asin atan atan2 cbrt ceil copysign cos cosh erf erfc exp exp2 expm1 fabs floor fma fmax fmin fmod
+    frexp hypot isfinite isinf isnan ldexp lgamma log log10 log1p log2 lround modf nan pow round signbit sin
+    sinh sqrt tan tanh tgamma trunc HUGE_VAL INFINITY NAN M_PI
+    int8_t int16_t int32_t int64_t uint8_t uint16_t uint32_t uint64_t
+""".split())
+
+
+def _renamed_locals(node, code) -> dict:
+    """Rename, in ``node`` (the function's tree, changed in place), its arguments and locals
+    whose names C reserves (`C_RESERVED`); returns ``{python name: C name}``."""
+    taken = set(code.co_varnames)
+    renames = {}
+    for name in code.co_varnames:
+        if name in C_RESERVED:
+            new = name + "_"
+            while new in taken:
+                new += "_"
+            taken.add(new)
+            renames[name] = new
+    if renames:
+        for sub in ast.walk(node):
+            if isinstance(sub, ast.Name) and sub.id in renames:
+                sub.id = renames[sub.id]
+            elif isinstance(sub, ast.arg) and sub.arg in renames:
+                sub.arg = renames[sub.arg]
+    return renames
+
+
 def c_ident(text: str) -> str:
     """``text`` made a C identifier (every other character an underscore)."""
     out = re.sub(r"\W", "_", text)
@@ -425,6 +460,8 @@ class _Function:
     def __init__(self, tr: Translator, fn, argtypes, cname, as_double):
         self.tr, self.fn, self.cname, self.as_double = tr, fn, cname, as_double
         self.node, self.file, self.offset = _source_of(fn)
+        renames = _renamed_locals(self.node, fn.__code__)
+        self.local_names = {renames.get(n, n) for n in fn.__code__.co_varnames}
         self.params = [a.arg for a in self.node.args.args]
         if len(self.params) != len(argtypes):
             raise _Refusal(f"'{fn.__qualname__}' takes {len(self.params)} arguments, called with {len(argtypes)}",
@@ -755,7 +792,7 @@ class _Function:
             if node.id in self.env:
                 t = self.env[node.id]
                 return node.id, t
-            if node.id in self.fn.__code__.co_varnames:
+            if node.id in self.local_names:
                 # a local assigned later in the source (a loop): known at the next pass
                 if self.emitting:
                     self.refuse(node, f"local '{node.id}' is read before it is assigned")

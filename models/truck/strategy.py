@@ -311,7 +311,7 @@ def _cap_discharge(p, usoc):
     """Discharge limit of the ultracapacitor at ``usoc`` [W]: down to USOCmin, or down to the
     0.4 rule without the battery under the addition ``fcuc_rule``."""
     p_cap_max = p.i_cap_max * p.u_cap_max * max(usoc, 0.0)
-    floor = p.usoc_low if p.has_battery < 0.5 and p.fcuc_rule else p.usoc_min
+    floor = p.usoc_low if p.has_battery < 0.5 and p.fcuc_rule != 0 else p.usoc_min
     return envelope(usoc, floor, p.usoc_max, p.soc_band, p_cap_max, p_cap_max)[0]
 
 
@@ -382,7 +382,7 @@ def _next_fc_on_three(p, fc_on, p_req, usoc=1.0):
         return 1.0
     # the addition fcuc_rule: without the battery the stack also starts when the demand
     # exceeds what the ultracapacitor alone can give within its limits
-    if p.has_battery < 0.5 and p.fcuc_rule and p_req > _cap_discharge(p, usoc):
+    if p.has_battery < 0.5 and p.fcuc_rule != 0 and p_req > _cap_discharge(p, usoc):
         return 1.0
     return 0.0
 

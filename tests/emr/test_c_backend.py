@@ -240,6 +240,20 @@ def test_loops_branches_and_several_results_are_python_bit_for_bit(x):
     assert f(0.25, x) == _helper_loops(P, x)
 
 
+def _helper_c_names(double, short):
+    # locals and arguments named as C keywords and math.h functions (the truck's split has a
+    # local 'short'): renamed in C, the same numbers
+    exp = math.exp(-abs(double))
+    int = short * 2.0
+    return exp + int
+
+
+@pytest.mark.parametrize("a,b", [(0.5, 1.5), (-2.0, 0.25)])
+def test_locals_named_as_c_keywords_are_renamed(a, b):
+    from emr.codegen.ctranslate import FLOAT
+    assert _run_c(_helper_c_names, [FLOAT, FLOAT], (a, b)) == _helper_c_names(a, b)
+
+
 # --- the backend ----------------------------------------------------------------------------
 
 def _rlc():

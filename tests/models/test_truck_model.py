@@ -158,12 +158,18 @@ def test_reproduce_writes_the_summary(tmp_path, runs):
     s = truck_study.write_outputs(*runs, tmp_path)
     data = json.loads((tmp_path / "summary.json").read_text())
     for key in ("three_source", "two_source"):
-        assert set(data[key]) == {"hydrogen_g", "fc_degradation_pct", "battery_aheff_ah"}
+        truck = data[key]
+        assert set(truck) == {"hydrogen_g", "fc_degradation_pct", "battery_aheff_ah", "mode", "distance_km",
+                              "distance_deficit_m", "h2_g_per_km", "aheff_ah_per_km"}
+        # the per-km figures are the totals over the distance driven
+        assert truck["h2_g_per_km"] == pytest.approx(truck["hydrogen_g"] / truck["distance_km"], rel=1e-6)
+        assert truck["aheff_ah_per_km"] == pytest.approx(truck["battery_aheff_ah"] / truck["distance_km"], rel=1e-6)
+        assert truck["mode"] == "limits" and truck["distance_deficit_m"] >= 0.0
     assert "aheff_reduction_pct" in data
     assert (tmp_path / "fig10_three_sources.png").stat().st_size > 10_000
     assert (tmp_path / "fig11_two_sources.png").is_file()
-    for key in ("three_source", "two_source"):  # each truck drawn on its EMR (diagrams.view)
-        assert 'id="emr-data"' in (tmp_path / f"view_{key}.html").read_text(encoding="utf-8")
+    for run in runs:  # each truck drawn on its EMR (diagrams.view), named as its run
+        assert 'id="emr-data"' in (tmp_path / f"view_{run.name}.html").read_text(encoding="utf-8")
     assert "why they differ" in truck_study.table(s)
     assert np.isfinite(data["aheff_reduction_pct"])
 
