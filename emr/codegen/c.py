@@ -28,9 +28,12 @@ from .program import relation_name
 from .writer import SourceWriter
 
 #: Flags the in-process build compiles with: no contraction into fused multiply-adds and
-#: no fast-math, so that each operation rounds as numba's does.  ``-fno-math-errno``
-#: changes no value (it lets ``sqrt`` be one instruction, as numba has it).
-CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-fPIC", "-shared")
+#: no fast-math, so that each operation rounds as numba's does.  ``-fno-math-errno`` and
+#: ``-fno-trapping-math`` change no value: they make the assumptions LLVM makes for numba
+#: (``sqrt`` one instruction; a comparison of doubles free to become a branchless select),
+#: and the second takes the closed FCHEV loop from about 1.19 to 1.08 times numba's step time.
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-fno-trapping-math",
+          "-fPIC", "-shared")
 
 # C types of the arguments of the generated functions, by name (emr.codegen.program)
 _ARG_TYPES = {
