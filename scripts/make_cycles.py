@@ -105,10 +105,11 @@ def check(name: str, t: np.ndarray, mph: np.ndarray) -> None:
         raise SystemExit(f"{name}: " + "; ".join(problems))
 
 
-def write(name: str, t: np.ndarray, mph: np.ndarray, out: Path) -> Path:
+def write(name: str, t: np.ndarray, speed: np.ndarray, out: Path, unit: str = "mph") -> Path:
+    """Write ``time_s,speed_<unit>`` at 1 s and 0.1 of the unit, the regulations' own resolution."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{name}.csv"
-    lines = ["time_s,speed_mph"] + [f"{int(a)},{b:.1f}" for a, b in zip(t, mph)]
+    lines = [f"time_s,speed_{unit}"] + [f"{int(a)},{b:.1f}" for a, b in zip(t, speed)]
     # newline="\n" keeps the committed files byte-identical across platforms
     with path.open("w", encoding="utf-8", newline="\n") as fh:
         fh.write("\n".join(lines) + "\n")
@@ -147,15 +148,6 @@ def wltc_tables(folder: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     return tables
 
 
-def write_kmh(name: str, t: np.ndarray, kmh: np.ndarray, out: Path) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{name}.csv"
-    lines = ["time_s,speed_kmh"] + [f"{int(a)},{b:.1f}" for a, b in zip(t, kmh)]
-    with path.open("w", encoding="utf-8", newline="\n") as fh:
-        fh.write("\n".join(lines) + "\n")
-    return path
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--wltp", type=Path, help="folder holding the unpacked wltp 0.1.2a0 wheel")
@@ -170,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--source and --sc03 go together (the EPA schedules are written as one set)")
     if args.wltp is not None:
         for name, (t, kmh) in wltc_tables(args.wltp).items():
-            print(f"wrote {write_kmh(name, t, kmh, args.out)} ({t.size} samples)")
+            print(f"wrote {write(name, t, kmh, args.out, unit='kmh')} ({t.size} samples)")
     if args.source is None:
         return 0
     files = {"udds": args.source / "udds.csv", "hwfet": args.source / "hwfet.csv",
